@@ -1,0 +1,26 @@
+"""antislip: adaptive critic (DHP) anti-slip velocity control of a wheeled robot.
+
+Implements and reproduces W.-S. Lin, L.-H. Chang, P.-C. Yang, "Adaptive critic anti-slip
+control of wheeled autonomous robot": the slip model (Section 2), the DHP velocity controller
+(Section 3) and the simulations of Section 4.
+"""
+
+from antislip.params import VehicleParams
+from antislip.plant import PlantConfig, Trajectory, simulate
+from antislip.roads import AntiSlipField, Polygon, Rectangle, constant_field, five_band_field, road
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "AntiSlipField",
+    "PlantConfig",
+    "Polygon",
+    "Rectangle",
+    "Trajectory",
+    "VehicleParams",
+    "__version__",
+    "constant_field",
+    "five_band_field",
+    "road",
+    "simulate",
+]

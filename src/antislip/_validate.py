@@ -1,0 +1,67 @@
+"""Validation helpers: each raises ``ValueError`` naming the value and what is allowed."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def finite(name: str, value: float) -> float:
+    """Return ``value`` as a float, or raise if it is not a finite real number."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} = {value!r} is not a number") from None
+    if not math.isfinite(x):
+        raise ValueError(f"{name} = {x} is not finite; a finite number is required")
+    return x
+
+
+def positive(name: str, value: float) -> float:
+    """Return ``value`` as a float, or raise unless it is finite and > 0."""
+    x = finite(name, value)
+    if x <= 0.0:
+        raise ValueError(f"{name} = {x} must be > 0")
+    return x
+
+
+def non_negative(name: str, value: float) -> float:
+    """Return ``value`` as a float, or raise unless it is finite and >= 0."""
+    x = finite(name, value)
+    if x < 0.0:
+        raise ValueError(f"{name} = {x} must be >= 0")
+    return x
+
+
+def anti_slip_factor(name: str, value: float) -> float:
+    """Return ``value`` as a float, or raise unless it lies in (0, 1] (Section 2.2)."""
+    x = finite(name, value)
+    if not 0.0 < x <= 1.0:
+        raise ValueError(f"{name} = {x} is outside (0, 1]; an anti-slip factor must lie in (0, 1]")
+    return x
+
+
+def positive_int(name: str, value: int) -> int:
+    """Return ``value`` as an int, or raise unless it is an integer >= 1."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise ValueError(f"{name} = {value!r} must be an integer >= 1")
+    if value < 1:
+        raise ValueError(f"{name} = {value} must be an integer >= 1")
+    return int(value)
+
+
+def finite_array(name: str, value: object, shape_tail: tuple[int, ...] | None = None) -> np.ndarray:
+    """Return ``value`` as a C-contiguous float64 array, or raise if non-finite or misshapen."""
+    try:
+        arr = np.ascontiguousarray(np.asarray(value, dtype=np.float64))
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} is not an array of numbers") from None
+    if shape_tail is not None and arr.shape[arr.ndim - len(shape_tail) :] != shape_tail:
+        raise ValueError(
+            f"{name} has shape {arr.shape}; expected (..., {', '.join(map(str, shape_tail))})"
+        )
+    if not np.all(np.isfinite(arr)):
+        bad = np.argwhere(~np.isfinite(arr))[0]
+        raise ValueError(f"{name}{list(bad)} = {arr[tuple(bad)]} is not finite")
+    return arr

@@ -1,0 +1,153 @@
+"""The ``antislip`` command line. Errors a user can cause end in one line on stderr and exit 2."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import antislip
+from antislip import _validate
+
+EXIT_OK = 0
+EXIT_DIVERGED = 3
+EXIT_USAGE = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports errors in one line with exit code 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
+
+
+def _float_pair(text: str) -> tuple[float, float]:
+    try:
+        a, b = (float(t) for t in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a pair a,b of numbers") from None
+    return a, b
+
+
+def _add_plant_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--road", default="road1", help="road1, road2, road3 or constant:RHO (default road1)"
+    )
+    p.add_argument(
+        "--variant", default="paper", help="slip model: paper or traction (default paper)"
+    )
+    p.add_argument(
+        "--smoothing", type=float, default=0.0, help="zone-edge blend width [m] (default 0: hard)"
+    )
+    p.add_argument("--T", type=float, default=0.01, help="sampling interval [s] (default 0.01)")
+    p.add_argument("--substeps", type=int, default=2, help="RK4 sub-steps per interval (default 2)")
+    p.add_argument("--friction", type=float, default=0.0, help="viscous wheel friction [N m s/rad]")
+    p.add_argument(
+        "--disturbance", type=_float_pair, default=(0.0, 0.0), metavar="A_V,A_OMEGA",
+        help="bounds of a seeded uniform disturbance [N, N m] (default none)",
+    )  # fmt: skip
+    p.add_argument("--seed", type=int, default=0, help="seed of the disturbance (default 0)")
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from antislip import plant, plotting
+    from antislip.io import check_writable_dir, save_figure
+    from antislip.params import VehicleParams
+    from antislip.roads import parse_road
+
+    params = VehicleParams(wheel_friction=args.friction)
+    cfg = plant.PlantConfig(
+        params=params,
+        variant=args.variant,
+        road=parse_road(args.road, smoothing=args.smoothing),
+        T=args.T,
+        substeps=args.substeps,
+        disturbance=args.disturbance,
+        seed=args.seed,
+    )
+    duration = _validate.positive("duration", args.duration)
+    n = max(1, round(duration / cfg.T))
+    given = [a is not None for a in (args.torque, args.steps, args.torque_csv)]
+    if sum(given) > 1:
+        raise ValueError("give only one of --torque, --steps and --torque-csv")
+    if args.steps is not None:
+        u = plant.stepped_torques(plant.parse_steps(args.steps), n, cfg.T)
+    elif args.torque_csv is not None:
+        u = plant.stepped_torques(plant.read_torque_csv(args.torque_csv), n, cfg.T)
+    else:
+        tl, tr = args.torque if args.torque is not None else (2.0, 2.0)
+        u = plant.constant_torques(tl, tr, n)
+    x0, y0, th0 = args.start
+    out = check_writable_dir(args.out)
+    run = plant.simulate(u, cfg, plant.initial_state(x0, y0, th0))
+    run.save(out / "run.npz")
+    fig = plotting.plot_path(
+        run, cfg.road, title=f"open loop on {cfg.road.name}, {cfg.variant} variant, {duration:g} s"
+    )
+    save_figure(fig, out / "path.png")
+    print(
+        f"simulated {n} steps ({duration:g} s) on {cfg.road.name} [{cfg.variant}]: "
+        f"final x={run.x[-1]:.3f} m, y={run.y[-1]:.3f} m, theta={run.theta[-1]:.3f} rad, "
+        f"v={run.v[-1]:.3f} m/s; wrote {out / 'run.npz'} and {out / 'path.png'}"
+    )
+    return EXIT_OK
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``antislip`` command."""
+    parser = _Parser(
+        prog="antislip", description=antislip.__doc__.splitlines()[0] if antislip.__doc__ else None
+    )
+    parser.add_argument("--version", action="version", version=f"antislip {antislip.__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    sim = sub.add_parser(
+        "simulate", help="drive the robot open loop and plot its path over the zone map"
+    )
+    _add_plant_args(sim)
+    sim.add_argument(
+        "--torque",
+        type=_float_pair,
+        metavar="TAU_L,TAU_R",
+        help="constant torques [N m] (default 2,2)",
+    )
+    sim.add_argument("--steps", metavar="T:TL,TR;...", help="stepped torques, e.g. '0:2,2;3:4,1'")
+    sim.add_argument(
+        "--torque-csv",
+        metavar="FILE",
+        help="CSV with header t,tau_l,tau_r (held until the next row)",
+    )
+    sim.add_argument("--duration", type=float, default=8.0, help="simulated time [s] (default 8)")
+    sim.add_argument(
+        "--start", type=lambda s: tuple(float(t) for t in s.split(",")), default=(0.0, 0.0, 0.0),
+        metavar="X,Y,THETA", help="initial pose [m, m, rad] (default 0,0,0)",
+    )  # fmt: skip
+    sim.add_argument("--out", default="out/simulate", help="output folder (default out/simulate)")
+    sim.set_defaults(func=_cmd_simulate)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit code (0 ok, 2 bad input, 3 diverged)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    func: Callable[[argparse.Namespace], int] | None = getattr(args, "func", None)
+    if func is None:
+        parser.print_help()
+        return EXIT_USAGE
+    try:
+        return func(args)
+    except ValueError as exc:
+        print(f"antislip {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print(f"antislip {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
+
+
+__all__ = ["EXIT_DIVERGED", "EXIT_OK", "EXIT_USAGE", "Path", "build_parser", "main"]

@@ -1,0 +1,139 @@
+"""Fixed-step integration of the slip model over one sampling interval (zero-order hold).
+
+The plant state is ``s = (x, y, theta, v, omega)``: posture (eqs. (5), (8)) and the reduced
+velocity R of eq. (4). Over one sampling interval T the torques are held constant and the
+state is advanced by ``substeps`` classical Runge-Kutta (RK4) steps.
+
+When rho is read: at every RK stage. The anti-slip factors are part of the right-hand side,
+``rho_l = rho(x_l, y_l)`` at the stage's posture (eqs. (19)/(20), with the erratum), so the
+integrator is plain RK4 applied to one ODE; with smoothed zone edges it converges at fourth
+order, and across a hard edge the error is first order in the sub-step, localised to the
+crossing. The rate terms d/dt(1/rho) of eq. (15) come from the field's gradient and the
+contact-point velocity, ``d rho_l/dt = (v - b omega) (cos(theta), sin(theta)) . grad rho``,
+and vanish for hard edges (PAPER-NOTES: impulses of negligible size, dropped).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from antislip.params import P_B
+from antislip.roads import FieldArrays, field_value, wheel_contacts
+from antislip.slip import reduced_accelerations
+
+N_STATE = 5
+IX, IY, ITHETA, IV, IOMEGA = range(N_STATE)
+
+
+@njit(cache=True)
+def anti_slip_factors(
+    x: float, y: float, theta: float, v: float, omega: float, p: np.ndarray, field: FieldArrays
+) -> tuple[float, float, float, float]:
+    """(rho_l, rho_r, d/dt(1/rho_l), d/dt(1/rho_r)) at a posture and velocity."""
+    b = p[P_B]
+    xl, yl, xr, yr = wheel_contacts(x, y, theta, b)
+    rl, gxl, gyl = field_value(xl, yl, field)
+    rr, gxr, gyr = field_value(xr, yr, field)
+    c = np.cos(theta)
+    s = np.sin(theta)
+    drl = (v - b * omega) * (c * gxl + s * gyl)
+    drr = (v + b * omega) * (c * gxr + s * gyr)
+    return rl, rr, -drl / (rl * rl), -drr / (rr * rr)
+
+
+@njit(cache=True)
+def state_derivative(
+    x: float,
+    y: float,
+    theta: float,
+    v: float,
+    omega: float,
+    tau_l: float,
+    tau_r: float,
+    h_v: float,
+    h_omega: float,
+    p: np.ndarray,
+    variant: int,
+    field: FieldArrays,
+) -> tuple[float, float, float, float, float]:
+    """ds/dt: posture kinematics x' = v cos, y' = v sin, theta' = omega, and eq. (4)."""
+    rl, rr, dil, dir_ = anti_slip_factors(x, y, theta, v, omega, p, field)
+    dv, dw = reduced_accelerations(
+        v, omega, tau_l, tau_r, rl, rr, dil, dir_, h_v, h_omega, p, variant
+    )
+    return v * np.cos(theta), v * np.sin(theta), omega, dv, dw
+
+
+@njit(cache=True)
+def plant_step(
+    s: np.ndarray,
+    tau_l: float,
+    tau_r: float,
+    h_v: float,
+    h_omega: float,
+    p: np.ndarray,
+    variant: int,
+    field: FieldArrays,
+    T: float,
+    substeps: int,
+) -> None:
+    """Advance ``s`` in place by one sampling interval ``T`` with torques held (RK4 sub-steps)."""
+    h = T / substeps
+    x, y, th, v, w = s[0], s[1], s[2], s[3], s[4]
+    for _ in range(substeps):
+        k1 = state_derivative(x, y, th, v, w, tau_l, tau_r, h_v, h_omega, p, variant, field)
+        k2 = state_derivative(
+            x + 0.5 * h * k1[0], y + 0.5 * h * k1[1], th + 0.5 * h * k1[2], v + 0.5 * h * k1[3],
+            w + 0.5 * h * k1[4], tau_l, tau_r, h_v, h_omega, p, variant, field,
+        )  # fmt: skip
+        k3 = state_derivative(
+            x + 0.5 * h * k2[0], y + 0.5 * h * k2[1], th + 0.5 * h * k2[2], v + 0.5 * h * k2[3],
+            w + 0.5 * h * k2[4], tau_l, tau_r, h_v, h_omega, p, variant, field,
+        )  # fmt: skip
+        k4 = state_derivative(
+            x + h * k3[0], y + h * k3[1], th + h * k3[2], v + h * k3[3], w + h * k3[4],
+            tau_l, tau_r, h_v, h_omega, p, variant, field,
+        )  # fmt: skip
+        x += h / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
+        y += h / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
+        th += h / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
+        v += h / 6.0 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3])
+        w += h / 6.0 * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4])
+    s[0], s[1], s[2], s[3], s[4] = x, y, th, v, w
+
+
+@njit(cache=True)
+def simulate_open_loop(
+    s0: np.ndarray,
+    torques: np.ndarray,
+    disturbance: np.ndarray,
+    p: np.ndarray,
+    variant: int,
+    field: FieldArrays,
+    T: float,
+    substeps: int,
+) -> np.ndarray:
+    """States at t = 0, T, ..., N T for N held torque pairs ``torques[k] = (tau_l, tau_r)``.
+
+    ``disturbance[k] = (h_v, h_omega)`` is held over interval k like the torques.
+    """
+    n = torques.shape[0]
+    out = np.empty((n + 1, N_STATE))
+    s = s0.copy()
+    out[0] = s
+    for k in range(n):
+        plant_step(
+            s,
+            torques[k, 0],
+            torques[k, 1],
+            disturbance[k, 0],
+            disturbance[k, 1],
+            p,
+            variant,
+            field,
+            T,
+            substeps,
+        )
+        out[k + 1] = s
+    return out

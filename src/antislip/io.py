@@ -1,0 +1,95 @@
+"""Atomic, pickle-free result files: ``.npz`` (``allow_pickle=False``), JSON and figures.
+
+Every writer goes to a temporary file in the target folder and renames it into place, so a
+reader never sees a half-written file and an interrupted run never leaves one behind.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+
+def _atomic(path: str | os.PathLike[str], write: Callable[[IO[bytes]], object]) -> Path:
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return target
+
+
+def write_npz(path: str | os.PathLike[str], arrays: Mapping[str, Any]) -> Path:
+    """Write arrays to ``path`` as an uncompressed ``.npz``, atomically."""
+    clean = {k: np.asarray(v) for k, v in arrays.items()}
+    for k, v in clean.items():
+        if v.dtype == object:
+            raise TypeError(f"array {k!r} has dtype object; results are saved without pickle")
+    return _atomic(path, lambda fh: np.savez(fh, **clean))  # type: ignore[arg-type]
+
+
+def read_npz(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
+    """Read every array of an ``.npz`` written by :func:`write_npz` (never unpickles).
+
+    Raises ``ValueError`` naming the file when it is missing, truncated or not an npz.
+    """
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return {k: data[k] for k in data.files}
+    except FileNotFoundError:
+        raise ValueError(f"{path}: no such file") from None
+    except (OSError, ValueError, EOFError) as exc:
+        raise ValueError(
+            f"{path}: not a readable .npz file ({exc.__class__.__name__}: {exc})"
+        ) from None
+    except Exception as exc:  # zipfile.BadZipFile and friends from a truncated file
+        raise ValueError(
+            f"{path}: not a readable .npz file ({exc.__class__.__name__}: {exc})"
+        ) from None
+
+
+def write_json(path: str | os.PathLike[str], obj: Any) -> Path:
+    """Write ``obj`` as indented JSON, atomically; non-finite floats are refused."""
+    text = json.dumps(obj, indent=2, sort_keys=True, allow_nan=False) + "\n"
+    return _atomic(path, lambda fh: fh.write(text.encode()))
+
+
+def write_text(path: str | os.PathLike[str], text: str) -> Path:
+    """Write ``text`` (UTF-8), atomically."""
+    return _atomic(path, lambda fh: fh.write(text.encode()))
+
+
+def save_figure(fig: Any, path: str | os.PathLike[str], dpi: int = 120) -> Path:
+    """Save a matplotlib figure as PNG, atomically."""
+    return _atomic(path, lambda fh: fig.savefig(fh, format="png", dpi=dpi))
+
+
+def check_writable_dir(path: str | os.PathLike[str]) -> Path:
+    """Create ``path`` if needed and make sure files can be written there.
+
+    Raises ``ValueError`` with the reason when the folder cannot be made or written.
+    """
+    target = Path(path)
+    try:
+        target.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=".write-test.", dir=target)
+        os.close(fd)
+        os.unlink(tmp)
+    except OSError as exc:
+        raise ValueError(
+            f"output folder {str(target)!r} cannot be written: {exc.strerror or exc}"
+        ) from None
+    return target

@@ -1,0 +1,267 @@
+"""Anti-slip fields rho(x, y): constant fields, zone maps and the three roads of Section 4.
+
+A field is a default value overlaid, in order, by axis-aligned rectangles and then by
+polygons; a later zone wins where zones overlap. Rectangles are half-open,
+``x_min <= x < x_max`` and ``y_min <= y < y_max`` (bounds may be infinite), so a point on a
+shared boundary belongs to exactly one zone. With ``smoothing > 0`` each rectangle's edges are
+blended over a band of that width by a C1 smoothstep (the field and its gradient are then
+continuous, and the rate terms of eq. (15) are computed from the gradient).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+
+from antislip import _validate
+
+FieldArrays = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+#: Band edges (in y, metres) of the five-zone layout reconstructed in PAPER-NOTES.
+FIVE_BAND_EDGES = (0.0, 1.5, 4.0, 7.0)
+#: Anti-slip factor of zones 1..5 on each built-in road of Section 4.
+ROAD_ZONE_VALUES: dict[str, tuple[float, float, float, float, float]] = {
+    "road1": (1.0, 1.0, 1.0, 1.0, 1.0),
+    "road2": (1.0, 0.6, 1.0, 0.6, 1.0),
+    "road3": (0.6, 1.0, 0.6, 1.0, 0.6),
+}
+
+
+@dataclass(frozen=True)
+class Rectangle:
+    """An axis-aligned zone ``x_min <= x < x_max, y_min <= y < y_max`` of factor ``rho``."""
+
+    x_min: float
+    x_max: float
+    y_min: float
+    y_max: float
+    rho: float
+
+    def __post_init__(self) -> None:
+        for name in ("x_min", "x_max", "y_min", "y_max"):
+            v = float(getattr(self, name))
+            if np.isnan(v):
+                raise ValueError(f"rectangle {name} = nan is not a number")
+            object.__setattr__(self, name, v)
+        if not (self.x_min < self.x_max and self.y_min < self.y_max):
+            raise ValueError(
+                f"rectangle bounds x [{self.x_min}, {self.x_max}), y [{self.y_min}, {self.y_max})"
+                " are empty; need x_min < x_max and y_min < y_max"
+            )
+        object.__setattr__(self, "rho", _validate.anti_slip_factor("rectangle rho", self.rho))
+
+
+@dataclass(frozen=True)
+class Polygon:
+    """A polygonal zone (vertices in order, at least 3) of factor ``rho``; even-odd rule."""
+
+    vertices: tuple[tuple[float, float], ...]
+    rho: float
+
+    def __post_init__(self) -> None:
+        verts = _validate.finite_array("polygon vertices", self.vertices, (2,))
+        if verts.ndim != 2 or verts.shape[0] < 3:
+            raise ValueError(f"a polygon needs at least 3 vertices (x, y); got shape {verts.shape}")
+        object.__setattr__(self, "vertices", tuple(map(tuple, verts.tolist())))
+        object.__setattr__(self, "rho", _validate.anti_slip_factor("polygon rho", self.rho))
+
+
+@dataclass(frozen=True)
+class AntiSlipField:
+    """The anti-slip factor as a function of position, rho(x, y) of Section 2.2.
+
+    Parameters
+    ----------
+    default : float
+        Factor where no zone applies, in (0, 1].
+    rectangles, polygons : sequences of zones
+        Overlaid in order (rectangles first, then polygons); the last zone containing a
+        point sets its factor.
+    smoothing : float
+        Width [m] of the blend at rectangle edges; 0 gives hard zone boundaries.
+    name : str
+        A label for reports.
+    """
+
+    default: float = 1.0
+    rectangles: tuple[Rectangle, ...] = ()
+    polygons: tuple[Polygon, ...] = ()
+    smoothing: float = 0.0
+    name: str = "custom"
+    _arrays: FieldArrays = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "default", _validate.anti_slip_factor("default rho", self.default))
+        object.__setattr__(self, "smoothing", _validate.non_negative("smoothing", self.smoothing))
+        object.__setattr__(self, "rectangles", tuple(self.rectangles))
+        object.__setattr__(self, "polygons", tuple(self.polygons))
+        if self.smoothing > 0.0 and self.polygons:
+            raise ValueError("smoothing > 0 is only supported for rectangle zones, not polygons")
+        scal = np.array([self.default, self.smoothing])
+        rects = np.array(
+            [[z.x_min, z.x_max, z.y_min, z.y_max, z.rho] for z in self.rectangles], dtype=np.float64
+        ).reshape(-1, 5)
+        verts = [np.asarray(p.vertices, dtype=np.float64) for p in self.polygons]
+        poly_xy = (np.concatenate(verts) if verts else np.zeros((0, 2))).reshape(-1, 2)
+        offsets = np.zeros(len(verts) + 1, dtype=np.int64)
+        offsets[1:] = np.cumsum([len(v) for v in verts]) if verts else []
+        poly_rho = np.array([p.rho for p in self.polygons], dtype=np.float64)
+        object.__setattr__(self, "_arrays", (scal, rects, poly_xy, offsets, poly_rho))
+
+    @property
+    def arrays(self) -> FieldArrays:
+        """The tuple of arrays the compiled kernels take."""
+        return self._arrays
+
+    def __call__(self, x: float, y: float) -> float:
+        """rho(x, y)."""
+        return float(field_value(float(x), float(y), self._arrays)[0])
+
+    def gradient(self, x: float, y: float) -> tuple[float, float]:
+        """(d rho/dx, d rho/dy) at (x, y); zero away from smoothed edges."""
+        _, gx, gy = field_value(float(x), float(y), self._arrays)
+        return float(gx), float(gy)
+
+    def to_dict(self) -> dict[str, object]:
+        """A JSON-friendly description."""
+        return {
+            "name": self.name,
+            "default": self.default,
+            "smoothing": self.smoothing,
+            "rectangles": [[z.x_min, z.x_max, z.y_min, z.y_max, z.rho] for z in self.rectangles],
+            "polygons": [
+                {"vertices": [list(v) for v in p.vertices], "rho": p.rho} for p in self.polygons
+            ],
+        }
+
+
+def constant_field(rho: float) -> AntiSlipField:
+    """A road of uniform anti-slip factor ``rho``."""
+    return AntiSlipField(default=rho, name=f"constant {rho:g}")
+
+
+def five_band_field(
+    values: Sequence[float],
+    edges: Sequence[float] = FIVE_BAND_EDGES,
+    *,
+    smoothing: float = 0.0,
+    name: str = "five bands",
+) -> AntiSlipField:
+    """Bands in y (PAPER-NOTES layout): zone 1 ``y < e0``, zone k ``e_{k-2} <= y < e_{k-1}``, ...
+
+    ``values`` has one factor per band, ``len(edges) + 1`` of them; ``edges`` must increase.
+    """
+    vals = [float(v) for v in values]
+    eds = [_validate.finite("band edge", e) for e in edges]
+    if len(vals) != len(eds) + 1:
+        raise ValueError(f"{len(eds)} band edges need {len(eds) + 1} values; got {len(vals)}")
+    if any(b <= a for a, b in zip(eds, eds[1:], strict=False)):
+        raise ValueError(f"band edges {eds} must be strictly increasing")
+    lows = [-np.inf, *eds]
+    highs = [*eds, np.inf]
+    rects = tuple(
+        Rectangle(-np.inf, np.inf, lo, hi, v) for lo, hi, v in zip(lows, highs, vals, strict=True)
+    )
+    return AntiSlipField(default=1.0, rectangles=rects, smoothing=smoothing, name=name)
+
+
+def road(name: str, *, smoothing: float = 0.0) -> AntiSlipField:
+    """One of the built-in roads of Section 4 (``road1``, ``road2``, ``road3``) by name."""
+    try:
+        values = ROAD_ZONE_VALUES[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"unknown road {name!r}; allowed: {', '.join(ROAD_ZONE_VALUES)}") from None
+    return five_band_field(values, smoothing=smoothing, name=name)
+
+
+def parse_road(spec: str, *, smoothing: float = 0.0) -> AntiSlipField:
+    """A road from a command-line spec: a built-in name or ``constant:RHO``."""
+    if spec.startswith("constant:"):
+        value = spec.split(":", 1)[1]
+        try:
+            rho = float(value)
+        except ValueError:
+            raise ValueError(f"road {spec!r}: {value!r} is not a number") from None
+        return constant_field(rho)
+    return road(spec, smoothing=smoothing)
+
+
+@njit(cache=True)
+def _smoothstep(z: float) -> tuple[float, float]:
+    """C1 step from 0 (z <= -1/2) to 1 (z >= 1/2) and its derivative dS/dz."""
+    if z <= -0.5:
+        return 0.0, 0.0
+    if z >= 0.5:
+        return 1.0, 0.0
+    s = z + 0.5
+    return s * s * (3.0 - 2.0 * s), 6.0 * s * (1.0 - s)
+
+
+@njit(cache=True)
+def _edge_weight(x: float, lo: float, hi: float, width: float) -> tuple[float, float]:
+    """Membership of ``x`` in ``[lo, hi)`` (blended over ``width``) and its x-derivative."""
+    if width <= 0.0:
+        return (1.0 if lo <= x < hi else 0.0), 0.0
+    s_lo, ds_lo = (1.0, 0.0) if math.isinf(lo) else _smoothstep((x - lo) / width)
+    s_hi, ds_hi = (1.0, 0.0) if math.isinf(hi) else _smoothstep((hi - x) / width)
+    return s_lo * s_hi, (ds_lo * s_hi - s_lo * ds_hi) / width
+
+
+@njit(cache=True)
+def _in_polygon(x: float, y: float, xy: np.ndarray, start: int, stop: int) -> bool:
+    inside = False
+    j = stop - 1
+    for i in range(start, stop):
+        xi, yi = xy[i, 0], xy[i, 1]
+        xj, yj = xy[j, 0], xy[j, 1]
+        if (yi > y) != (yj > y):
+            x_cross = xi + (y - yi) * (xj - xi) / (yj - yi)
+            if x < x_cross:
+                inside = not inside
+        j = i
+    return inside
+
+
+@njit(cache=True)
+def field_value(x: float, y: float, arrays: FieldArrays) -> tuple[float, float, float]:
+    """rho(x, y) and its gradient (d rho/dx, d rho/dy) for a packed field."""
+    scal, rects, poly_xy, offsets, poly_rho = arrays
+    rho = scal[0]
+    width = scal[1]
+    gx = 0.0
+    gy = 0.0
+    for k in range(rects.shape[0]):
+        wx, dwx = _edge_weight(x, rects[k, 0], rects[k, 1], width)
+        if wx == 0.0:
+            continue
+        wy, dwy = _edge_weight(y, rects[k, 2], rects[k, 3], width)
+        w = wx * wy
+        if w == 0.0:
+            continue
+        val = rects[k, 4]
+        # rho <- (1 - w) rho + w val, differentiated by the product rule.
+        gx = (1.0 - w) * gx + (val - rho) * dwx * wy
+        gy = (1.0 - w) * gy + (val - rho) * wx * dwy
+        rho = (1.0 - w) * rho + w * val
+    for k in range(poly_rho.shape[0]):
+        if _in_polygon(x, y, poly_xy, offsets[k], offsets[k + 1]):
+            rho = poly_rho[k]
+            gx = 0.0
+            gy = 0.0
+    return rho, gx, gy
+
+
+@njit(cache=True)
+def wheel_contacts(x: float, y: float, theta: float, b: float) -> tuple[float, float, float, float]:
+    """Contact points (x_l, y_l, x_r, y_r) of the left and right driving wheels.
+
+    Eqs. (19)/(20) with the erratum of PAPER-NOTES: the left wheel is the one on the left of
+    the heading, ``(x - b sin(theta), y + b cos(theta))``; the right one is its mirror.
+    """
+    s = np.sin(theta)
+    c = np.cos(theta)
+    return x - b * s, y + b * c, x + b * s, y - b * c
