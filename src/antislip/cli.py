@@ -94,6 +94,41 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_learn(args: argparse.Namespace) -> int:
+    from antislip import plotting
+    from antislip.controller import DHPSettings
+    from antislip.io import check_writable_dir, save_figure
+    from antislip.learn import simulation1
+    from antislip.plant import PlantConfig
+
+    settings = DHPSettings(
+        alpha=args.alpha if args.alpha is not None else DHPSettings.alpha,
+        eta=args.eta if args.eta is not None else DHPSettings.eta,
+        gamma=args.gamma,
+        copy_period=args.copy_period,
+        model=args.model,
+    )
+    plant = PlantConfig(variant=args.variant, T=args.T, substeps=args.substeps)
+    out = check_writable_dir(args.out)
+    ctrl, run = simulation1(
+        seed=args.seed, steps=args.steps, settings=settings, plant=plant, decimation=args.decimation
+    )
+    run.save(out)
+    ctrl.save(out / "weights.npz")
+    save_figure(plotting.plot_learning_tracking(run), out / "tracking.png")
+    save_figure(plotting.plot_learning_weights(run), out / "weights.png")
+    m = run.metrics
+    if run.status != "ok":
+        print(f"antislip learn: {run.status}; wrote what was logged to {out}", file=sys.stderr)
+        return EXIT_DIVERGED
+    print(
+        f"seed {m['seed']}: {m['status']}, RMS after step 3000: v {m['rms_v_error']:.4g} m/s, "
+        f"omega {m['rms_omega_error']:.4g} rad/s; weights settled at step "
+        f"{m['weights_settled_step']}; success={m['success']}; wrote {out}"
+    )
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``antislip`` command."""
     parser = _Parser(
@@ -125,6 +160,25 @@ def build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     sim.add_argument("--out", default="out/simulate", help="output folder (default out/simulate)")
     sim.set_defaults(func=_cmd_simulate)
+
+    lrn = sub.add_parser("learn", help="Simulation 1: the adaptive critic learns from scratch")
+    lrn.add_argument("--seed", type=int, default=0, help="seed of the initial weights (default 0)")
+    lrn.add_argument("--steps", type=int, default=10_000, help="sampling steps (default 10000)")
+    lrn.add_argument(
+        "--alpha", type=float, help="action learning rate (default: the study's choice)"
+    )
+    lrn.add_argument("--eta", type=float, help="verification learning rate (default: the study's)")
+    lrn.add_argument(
+        "--gamma", type=float, default=1.0, help="discount factor in (0, 1] (default 1)"
+    )
+    lrn.add_argument("--copy-period", type=int, default=5, help="critic copy period (default 5)")
+    lrn.add_argument("--model", default="fixed", help="vehicle model: fixed or rls (default fixed)")
+    lrn.add_argument("--variant", default="paper", help="slip model: paper or traction")
+    lrn.add_argument("--T", type=float, default=0.01, help="sampling interval [s] (default 0.01)")
+    lrn.add_argument("--substeps", type=int, default=2, help="RK4 sub-steps per interval")
+    lrn.add_argument("--decimation", type=int, default=10, help="log weights every N steps")
+    lrn.add_argument("--out", default="out/learn", help="output folder (default out/learn)")
+    lrn.set_defaults(func=_cmd_learn)
     return parser
 
 

@@ -96,3 +96,61 @@ def plot_path(
 def close(fig: Figure) -> None:
     """Release a figure made with pyplot (figures made here need no closing)."""
     plt.close(fig)
+
+
+def plot_learning_tracking(run: Any, fig: Figure | None = None) -> Figure:
+    """Velocity tracking of a learning run: v, omega against commands, and the errors.
+
+    ``run`` is a :class:`antislip.learn.LearningRun`.
+    """
+    fig = fig or Figure(figsize=(9.0, 7.5), layout="constrained")
+    axes = fig.subplots(4, 1, sharex=True)
+    s = run.series
+    t = s["time"]
+    axes[0].plot(t, s["v_d"], "k--", lw=1, label="v_d")
+    axes[0].plot(t, s["v"], lw=1, label="v")
+    axes[0].set_ylabel("v [m/s]")
+    axes[1].plot(t, s["omega_d"], "k--", lw=1, label="omega_d")
+    axes[1].plot(t, s["omega"], lw=1, label="omega")
+    axes[1].set_ylabel("omega [rad/s]")
+    axes[2].semilogy(t, np.abs(s["v"] - s["v_d"]) + 1e-12, lw=0.8, label="|v - v_d|")
+    axes[2].semilogy(
+        t, np.abs(s["omega"] - s["omega_d"]) + 1e-12, lw=0.8, label="|omega - omega_d|"
+    )
+    axes[2].set_ylabel("|error|")
+    axes[3].plot(t, s["tau_l"], lw=0.8, label="tau_l")
+    axes[3].plot(t, s["tau_r"], lw=0.8, label="tau_r")
+    axes[3].set_ylabel("torque [N m]")
+    axes[3].set_xlabel("time [s]")
+    dt = float(t[1] - t[0]) if t.size > 1 else 0.01
+    for ax in axes:
+        ax.axvline(3000 * dt, color="grey", lw=0.8, ls=":")
+        ax.legend(loc="upper right", fontsize="small")
+    m = run.metrics
+    fig.suptitle(
+        f"Simulation 1, seed {m['seed']}: {m['status']}; RMS after step 3000: "
+        f"v {m['rms_v_error']:.4f} m/s, omega {m['rms_omega_error']:.4f} rad/s"
+        if m["rms_v_error"] is not None
+        else f"Simulation 1, seed {m['seed']}: {m['status']}"
+    )
+    return fig
+
+
+def plot_learning_weights(run: Any, fig: Figure | None = None) -> Figure:
+    """Action- and verification-network weights over the sampling steps of a learning run."""
+    fig = fig or Figure(figsize=(9.0, 6.0), layout="constrained")
+    axes = fig.subplots(2, 1, sharex=True)
+    k = run.weight_steps
+    axes[0].plot(k, run.action_weights, lw=0.8)
+    axes[0].set_ylabel("action weights")
+    axes[1].plot(k, run.verification_weights, lw=0.8)
+    axes[1].set_ylabel("verification weights")
+    axes[1].set_xlabel("sampling step k")
+    settled = run.metrics.get("weights_settled_step")
+    for ax in axes:
+        ax.axvline(3000, color="grey", lw=0.8, ls=":", label="step 3000")
+        if settled is not None:
+            ax.axvline(settled, color="r", lw=0.8, ls="--", label=f"settled at {settled}")
+        ax.legend(loc="upper right", fontsize="small")
+    fig.suptitle("network weights during learning from scratch")
+    return fig

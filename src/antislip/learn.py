@@ -1,0 +1,321 @@
+"""Simulation 1 of Section 4.1: the adaptive critic learning velocity control from scratch.
+
+The closed loop (plant step + the eight steps of learning) is one compiled kernel,
+:func:`velocity_learning_loop`, driven by a sequence of velocity commands.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+from antislip import _validate
+from antislip.controller import DHPController, DHPSettings
+from antislip.dhp import N_DIAG, S_WA, S_WV, dhp_step
+from antislip.integrate import plant_step
+from antislip.io import write_json, write_npz
+from antislip.networks import N_WEIGHTS
+from antislip.plant import PlantConfig
+
+# Columns of the per-step log.
+L_T, L_V, L_W, L_VD, L_WD, L_TL, L_TR, L_U = range(8)
+N_LOG = 8
+LOG_NAMES = ("time", "v", "omega", "v_d", "omega_d", "tau_l", "tau_r", "utility")
+
+STATUS_OK = -1
+#: A run is called diverged when a state or weight is non-finite or |v|, |omega| exceed these.
+V_BOUND = 50.0
+OMEGA_BOUND = 50.0
+
+#: Success criterion of Simulation 1 (issue 3): both RMS errors after step 3000 at most this.
+SUCCESS_RMS = 0.02
+#: Steps from which the "after learning" RMS errors are taken (the paper's 3000).
+SETTLE_FROM = 3000
+#: weights_settled_step: first step after which no action weight moves more than
+#: SETTLE_TOL within any later window of SETTLE_WINDOW steps.
+SETTLE_WINDOW = 500
+SETTLE_TOL = 0.05
+
+
+def simulation1_commands(n: int, T: float = 0.01, k0: int = 0) -> np.ndarray:
+    """Velocity commands of Simulation 1 at steps k0 .. k0+n-1.
+
+    v_d = 2 sin(pi k T / 600), omega_d = 1.5 cos(pi k T / 1200) (k T in seconds, as printed).
+    """
+    t = (np.arange(n) + k0) * T
+    return np.stack([2.0 * np.sin(np.pi * t / 600.0), 1.5 * np.cos(np.pi * t / 1200.0)], axis=1)
+
+
+@njit(cache=True)
+def _finite_bounded(s: np.ndarray, st: np.ndarray) -> bool:
+    if not (abs(s[3]) <= V_BOUND and abs(s[4]) <= OMEGA_BOUND):
+        return False
+    for i in range(s.shape[0]):
+        if not np.isfinite(s[i]):
+            return False
+    for i in range(S_WA, S_WV + N_WEIGHTS):
+        if not np.isfinite(st[i]):
+            return False
+    return True
+
+
+@njit(cache=True)
+def velocity_learning_loop(
+    s: np.ndarray,
+    commands: np.ndarray,
+    st: np.ndarray,
+    cfg: np.ndarray,
+    p: np.ndarray,
+    variant: int,
+    field_arrays: Any,
+    T: float,
+    substeps: int,
+    disturbance: np.ndarray,
+    learn: bool,
+    k0: int,
+    log: np.ndarray,
+    wlog: np.ndarray,
+    decimation: int,
+) -> int:
+    """Run the closed loop for ``len(commands)`` steps; returns STATUS_OK or the diverged step.
+
+    ``s`` (plant) and ``st`` (controller) are advanced in place. Row k of ``log`` holds the
+    measured R(k), the command, u(k) and U(k) of step ``k0 + k``; every ``decimation``-th
+    step (counted from 0 in absolute steps) the action and verification weights go to
+    ``wlog``. On divergence the rows up to the failing step are kept.
+    """
+    diag = np.zeros(N_DIAG)
+    n = commands.shape[0]
+    for k in range(n):
+        v = s[3]
+        w = s[4]
+        vd = commands[k, 0]
+        wd = commands[k, 1]
+        tl, tr = dhp_step(st, cfg, v, w, vd, wd, learn, diag)
+        log[k, L_T] = (k0 + k) * T
+        log[k, L_V] = v
+        log[k, L_W] = w
+        log[k, L_VD] = vd
+        log[k, L_WD] = wd
+        log[k, L_TL] = tl
+        log[k, L_TR] = tr
+        log[k, L_U] = diag[0]
+        kk = k0 + k
+        if kk % decimation == 0:
+            row = kk // decimation - (k0 + decimation - 1) // decimation
+            if 0 <= row < wlog.shape[0]:
+                wlog[row, : 2 * N_WEIGHTS] = st[S_WA : S_WV + N_WEIGHTS]
+        plant_step(
+            s, tl, tr, disturbance[k, 0], disturbance[k, 1], p, variant, field_arrays, T, substeps
+        )
+        if not _finite_bounded(s, st):
+            return kk
+    return STATUS_OK
+
+
+@dataclass(frozen=True)
+class LearningRun:
+    """Result of a Simulation-1 style run: series, weights history, metrics, settings."""
+
+    series: dict[str, np.ndarray]
+    weight_steps: np.ndarray
+    action_weights: np.ndarray
+    verification_weights: np.ndarray
+    final_plant_state: np.ndarray
+    metrics: dict[str, Any]
+    config: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def status(self) -> str:
+        """ "ok" or "diverged at step k"."""
+        return str(self.metrics["status"])
+
+    def save(self, folder: str | os.PathLike[str]) -> dict[str, Path]:
+        """Write run.npz and metrics.json into ``folder`` (atomic files)."""
+        out = Path(folder)
+        arrays = dict(self.series)
+        arrays.update(
+            weight_steps=self.weight_steps,
+            action_weights=self.action_weights,
+            verification_weights=self.verification_weights,
+            final_plant_state=self.final_plant_state,
+        )
+        return {
+            "run": write_npz(out / "run.npz", arrays),
+            "metrics": write_json(out / "metrics.json", {**self.metrics, "config": self.config}),
+        }
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(x * x))) if x.size else float("nan")
+
+
+def weights_settled_step(
+    steps: np.ndarray, weights: np.ndarray, window: int = SETTLE_WINDOW, tol: float = SETTLE_TOL
+) -> int | None:
+    """First logged step after which no weight moves more than ``tol`` in any later window.
+
+    ``weights`` is (n_logged, n_weights) sampled at ``steps``. The range (max - min) of every
+    weight over each window [t, t + window] that fits in the record is compared with
+    ``tol``; the answer is the first logged step after the last window that exceeded it, or
+    None if the final window itself exceeds it (not settled within the run).
+    """
+    n = steps.shape[0]
+    if n == 0:
+        return None
+    last_bad = -1
+    for i in range(n):
+        j = int(np.searchsorted(steps, steps[i] + window, side="right"))
+        if steps[j - 1] - steps[i] < window and j == n and i > 0:
+            break  # the remaining windows are shorter than `window`
+        rng = np.ptp(weights[i:j], axis=0).max()
+        if rng > tol:
+            last_bad = i
+    if last_bad == -1:
+        return int(steps[0])
+    if last_bad + 1 >= n:
+        return None
+    nxt = last_bad + 1
+    j = int(np.searchsorted(steps, steps[nxt] + window, side="right"))
+    if j >= n and steps[-1] - steps[nxt] < window:
+        return None
+    return int(steps[nxt])
+
+
+def learning_metrics(
+    series: dict[str, np.ndarray],
+    status: str,
+    seed: int,
+    weight_steps: np.ndarray,
+    action_weights: np.ndarray,
+) -> dict[str, Any]:
+    """Metrics of a Simulation-1 run (see module constants for the definitions)."""
+    ev = series["v"] - series["v_d"]
+    ew = series["omega"] - series["omega_d"]
+    settled = weights_settled_step(weight_steps, action_weights)
+    m: dict[str, Any] = {
+        "status": status,
+        "seed": seed,
+        "steps": int(ev.size),
+        "rms_v_error": _rms(ev[SETTLE_FROM:]),
+        "rms_omega_error": _rms(ew[SETTLE_FROM:]),
+        "rms_v_error_first_1000": _rms(ev[:1000]),
+        "rms_omega_error_first_1000": _rms(ew[:1000]),
+        "max_abs_v_error_after_3000": float(np.max(np.abs(ev[SETTLE_FROM:])))
+        if ev.size > SETTLE_FROM
+        else None,
+        "max_abs_omega_error_after_3000": float(np.max(np.abs(ew[SETTLE_FROM:])))
+        if ew.size > SETTLE_FROM
+        else None,
+        "weights_settled_step": settled,
+        "weights_settled_definition": (
+            f"first step after which no action-network weight moves more than {SETTLE_TOL} "
+            f"within any later {SETTLE_WINDOW}-step window (null: not settled)"
+        ),
+        "success_criterion": (
+            f"status ok and both RMS errors over steps {SETTLE_FROM}.. at most {SUCCESS_RMS}"
+        ),
+    }
+    for key in (
+        "rms_v_error",
+        "rms_omega_error",
+        "rms_v_error_first_1000",
+        "rms_omega_error_first_1000",
+    ):
+        if not np.isfinite(m[key]):
+            m[key] = None
+    m["success"] = bool(
+        status == "ok"
+        and m["rms_v_error"] is not None
+        and m["rms_omega_error"] is not None
+        and m["rms_v_error"] <= SUCCESS_RMS
+        and m["rms_omega_error"] <= SUCCESS_RMS
+    )
+    return m
+
+
+def run_learning(
+    controller: DHPController,
+    commands: np.ndarray,
+    plant: PlantConfig | None = None,
+    state0: np.ndarray | None = None,
+    *,
+    learn: bool = True,
+    k0: int = 0,
+    decimation: int = 10,
+) -> LearningRun:
+    """Drive ``controller`` in closed loop with velocity ``commands`` (N x 2) from step ``k0``.
+
+    The controller's state is advanced in place, so a run can be continued by another call
+    with the returned ``final_plant_state`` and ``k0 + N``.
+    """
+    cfg_plant = plant or PlantConfig(params=controller.params, T=controller.T)
+    cmd = _validate.finite_array("commands", commands, (2,))
+    if cmd.ndim != 2 or cmd.shape[0] < 1:
+        raise ValueError(f"commands must have shape (N, 2) with N >= 1; got {cmd.shape}")
+    decimation = _validate.positive_int("decimation", decimation)
+    s = (
+        np.zeros(5)
+        if state0 is None
+        else _validate.finite_array("initial state", state0, (5,)).copy()
+    )
+    n = cmd.shape[0]
+    log = np.full((n, N_LOG), np.nan)
+    first = (k0 + decimation - 1) // decimation
+    last = (k0 + n - 1) // decimation
+    wlog = np.full((max(0, last - first + 1), 2 * N_WEIGHTS), np.nan)
+    dist = cfg_plant.disturbance_sequence(k0 + n)[k0:]
+    pc = cfg_plant
+    code = velocity_learning_loop(
+        s, cmd, controller.state, controller._cfg, pc.params.packed(), pc.variant_code,
+        pc.road.arrays, pc.T, pc.substeps, dist, learn, k0, log, wlog, decimation,
+    )  # fmt: skip
+    if code == STATUS_OK:
+        status, n_done = "ok", n
+    else:
+        status, n_done = f"diverged at step {code}", code - k0 + 1
+    series = {name: log[:n_done, i].copy() for i, name in enumerate(LOG_NAMES)}
+    wsteps = np.arange(first, last + 1) * decimation
+    keep = wsteps < k0 + n_done
+    wlog = wlog[keep]
+    wsteps = wsteps[keep]
+    metrics = learning_metrics(series, status, controller.seed, wsteps, wlog[:, :N_WEIGHTS])
+    return LearningRun(
+        series=series,
+        weight_steps=wsteps,
+        action_weights=wlog[:, :N_WEIGHTS],
+        verification_weights=wlog[:, N_WEIGHTS:],
+        final_plant_state=s,
+        metrics=metrics,
+        config={
+            "settings": controller.settings.to_dict(),
+            "vehicle": controller.params.to_dict(),
+            "T": cfg_plant.T,
+            "substeps": cfg_plant.substeps,
+            "variant": cfg_plant.variant,
+            "road": cfg_plant.road.to_dict(),
+            "seed": controller.seed,
+            "k0": k0,
+            "decimation": decimation,
+        },
+    )
+
+
+def simulation1(
+    seed: int = 0,
+    steps: int = 10_000,
+    settings: DHPSettings | None = None,
+    plant: PlantConfig | None = None,
+    decimation: int = 10,
+) -> tuple[DHPController, LearningRun]:
+    """Simulation 1 exactly as in Section 4.1 / PAPER-NOTES: learning from scratch at rho = 1."""
+    pc = plant or PlantConfig()
+    ctrl = DHPController(settings or DHPSettings(), pc.params, pc.T, seed)
+    steps = _validate.positive_int("steps", steps)
+    run = run_learning(ctrl, simulation1_commands(steps, pc.T), pc, decimation=decimation)
+    return ctrl, run
