@@ -80,8 +80,8 @@ class DHPSettings:
     sigma_v: float = 0.25
     sigma_omega: float = 0.25
     gamma: float = 1.0
-    alpha: float = 0.03
-    eta: float = 0.01
+    alpha: float = 0.1
+    eta: float = 0.003
     copy_period: int = 5
     torque_limit: float = 30.0
     model: str = "fixed"
