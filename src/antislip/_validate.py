@@ -63,5 +63,5 @@ def finite_array(name: str, value: object, shape_tail: tuple[int, ...] | None = 
         )
     if not np.all(np.isfinite(arr)):
         bad = np.argwhere(~np.isfinite(arr))[0]
-        raise ValueError(f"{name}{list(bad)} = {arr[tuple(bad)]} is not finite")
+        raise ValueError(f"{name}{bad.tolist()} = {arr[tuple(bad)]} is not finite")
     return arr
