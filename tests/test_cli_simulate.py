@@ -134,7 +134,7 @@ BAD_ARGS = [
     (["--friction", "-2"], "wheel_friction = -2.0"),
     (["--smoothing", "-0.1"], "smoothing = -0.1"),
     (["--torque", "nan,1"], "tau_l = nan"),
-    (["--torque", "1"], "'1' is not a pair"),
+    (["--torque", "1"], "'1' is not 2 comma-separated numbers"),
     (["--disturbance=-1,0"], "disturbance[0] = -1.0"),
     (["--steps", "0:1"], "'0:1' is not of the form"),
     (["--torque", "1,1", "--steps", "0:1,1"], "only one of"),
@@ -196,3 +196,15 @@ def test_console_script_as_a_user_runs_it(tmp_path: Path) -> None:
         proc.stderr.strip()
         == "antislip simulate: error: unknown road 'road9'; allowed: road1, road2, road3"
     )
+
+
+def test_negative_torque_pair_is_read_as_a_value(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # argparse would take "-1,2" for an option; the CLI joins it to its option first.
+    code, out, err = _run(
+        ["simulate", "--torque", "-1,2", "--duration", "0.5", "--out", str(tmp_path / "o")], capsys
+    )
+    assert code == 0, err
+    data = np.load(tmp_path / "o" / "run.npz")
+    assert data["tau_l"][0] == -1.0 and data["tau_r"][0] == 2.0

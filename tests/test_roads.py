@@ -238,3 +238,19 @@ def test_rate_terms_vanish_on_hard_edges() -> None:
     for y in (-0.265, 0.0, 1.5, 1.5 - 0.265):
         rl, rr, dil, dir_ = anti_slip_factors(0.0, y, 1.2, 1.0, 0.5, P, arrays)
         assert dil == 0.0 and dir_ == 0.0
+
+
+@pytest.mark.parametrize("name", ["road2", "road3"])
+def test_smoothed_band_edges_blend_between_their_two_neighbours(name: str) -> None:
+    # Each band edge is blended once, so the field is the midpoint of the two zone values
+    # exactly on the edge and the zone value itself half a blend width away.
+    from antislip.roads import FIVE_BAND_EDGES, ROAD_ZONE_VALUES
+
+    width = 0.4
+    f = antislip.road(name, smoothing=width)
+    values = ROAD_ZONE_VALUES[name]
+    for k, e in enumerate(FIVE_BAND_EDGES):
+        below, above = values[k], values[k + 1]
+        assert f(3.0, e) == pytest.approx(0.5 * (below + above), abs=1e-15)
+        assert f(3.0, e - width / 2) == below
+        assert f(3.0, e + width / 2) == above

@@ -22,12 +22,48 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
 
 
-def _float_pair(text: str) -> tuple[float, float]:
+def _float_tuple(text: str, n: int) -> tuple[float, ...]:
+    parts = text.split(",")
     try:
-        a, b = (float(t) for t in text.split(","))
+        values = tuple(float(t) for t in parts)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a pair a,b of numbers") from None
+        values = ()
+    if len(values) != n or len(parts) != n:
+        names = "a,b" if n == 2 else "a,b,c"
+        raise argparse.ArgumentTypeError(f"{text!r} is not {n} comma-separated numbers {names}")
+    return values
+
+
+def _float_pair(text: str) -> tuple[float, float]:
+    a, b = _float_tuple(text, 2)
     return a, b
+
+
+def _float_triple(text: str) -> tuple[float, float, float]:
+    a, b, c = _float_tuple(text, 3)
+    return a, b, c
+
+
+#: Options whose value is a comma-separated list that may start with a minus sign.
+_LIST_OPTIONS = ("--torque", "--start", "--disturbance")
+
+
+def _join_negative_lists(argv: Sequence[str]) -> list[str]:
+    """Turn ``--torque -1,2`` into ``--torque=-1,2`` (argparse takes "-1,2" for an option)."""
+    out: list[str] = []
+    it = iter(argv)
+    for a in it:
+        if a in _LIST_OPTIONS:
+            nxt = next(it, None)
+            if nxt is None:
+                out.append(a)
+            elif nxt.startswith("-") and (nxt[1:2].isdigit() or nxt[1:2] == "."):
+                out.append(f"{a}={nxt}")
+            else:
+                out.extend([a, nxt])
+        else:
+            out.append(a)
+    return out
 
 
 def _add_plant_args(p: argparse.ArgumentParser) -> None:
@@ -129,6 +165,21 @@ def _cmd_learn(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from antislip.reproduce import ReproduceConfig, reproduce, verdicts
+
+    cfg = ReproduceConfig(
+        seed=args.seed,
+        sim1_steps=args.sim1_steps,
+        variants=tuple(args.variants.split(",")),
+        weights=args.weights,
+    )
+    metrics = reproduce(args.out, cfg)
+    for row in verdicts(metrics):
+        print(f"{row['verdict']:>15}  [{row['variant']}] {row['claim']}")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``antislip`` command."""
     parser = _Parser(
@@ -155,7 +206,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sim.add_argument("--duration", type=float, default=8.0, help="simulated time [s] (default 8)")
     sim.add_argument(
-        "--start", type=lambda s: tuple(float(t) for t in s.split(",")), default=(0.0, 0.0, 0.0),
+        "--start", type=_float_triple, default=(0.0, 0.0, 0.0),
         metavar="X,Y,THETA", help="initial pose [m, m, rad] (default 0,0,0)",
     )  # fmt: skip
     sim.add_argument("--out", default="out/simulate", help="output folder (default out/simulate)")
@@ -179,13 +230,23 @@ def build_parser() -> argparse.ArgumentParser:
     lrn.add_argument("--decimation", type=int, default=10, help="log weights every N steps")
     lrn.add_argument("--out", default="out/learn", help="output folder (default out/learn)")
     lrn.set_defaults(func=_cmd_learn)
+
+    rep = sub.add_parser("reproduce", help="Simulations 1-3 of the paper, figures and REPORT.md")
+    rep.add_argument("--out", default="report", help="output folder (default report)")
+    rep.add_argument("--seed", type=int, default=0, help="Simulation 1 seed (default 0)")
+    rep.add_argument("--sim1-steps", type=int, default=10_000, help="Simulation 1 length")
+    rep.add_argument("--variants", default="paper,traction", help="slip variants (default both)")
+    rep.add_argument(
+        "--weights", help="start Simulation 2 from this weights file, skip Simulation 1"
+    )
+    rep.set_defaults(func=_cmd_reproduce)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code (0 ok, 2 bad input, 3 diverged)."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(_join_negative_lists(sys.argv[1:] if argv is None else argv))
     func: Callable[[argparse.Namespace], int] | None = getattr(args, "func", None)
     if func is None:
         parser.print_help()

@@ -161,12 +161,13 @@ def five_band_field(
         raise ValueError(f"{len(eds)} band edges need {len(eds) + 1} values; got {len(vals)}")
     if any(b <= a for a, b in zip(eds, eds[1:], strict=False)):
         raise ValueError(f"band edges {eds} must be strictly increasing")
-    lows = [-np.inf, *eds]
-    highs = [*eds, np.inf]
+    # Band 1 is the default; band k >= 2 is the half-plane y >= e_{k-1} laid over the bands
+    # below it (a later zone wins). Each edge is then blended once, between its two
+    # neighbours, and the hard field is exactly "e_{k-2} <= y < e_{k-1}".
     rects = tuple(
-        Rectangle(-np.inf, np.inf, lo, hi, v) for lo, hi, v in zip(lows, highs, vals, strict=True)
+        Rectangle(-np.inf, np.inf, lo, np.inf, v) for lo, v in zip(eds, vals[1:], strict=True)
     )
-    return AntiSlipField(default=1.0, rectangles=rects, smoothing=smoothing, name=name)
+    return AntiSlipField(default=vals[0], rectangles=rects, smoothing=smoothing, name=name)
 
 
 def road(name: str, *, smoothing: float = 0.0) -> AntiSlipField:
