@@ -29,6 +29,9 @@ pytest: $(VENV)/.dev-installed
 
 test: lint typecheck pytest
 
+reproduce: $(VENV)/.installed
+	$(BIN)/antislip reproduce --out report
+
 bench: $(VENV)/.installed
 	$(BIN)/python bench/bench.py
 

@@ -13,6 +13,7 @@ import numpy as np  # noqa: E402
 from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
+from antislip.metrics import MIN_SEGMENT  # noqa: E402
 from antislip.roads import AntiSlipField  # noqa: E402
 
 RHO_CMAP = "RdYlGn"
@@ -153,4 +154,62 @@ def plot_learning_weights(run: Any, fig: Figure | None = None) -> Figure:
             ax.axvline(settled, color="r", lw=0.8, ls="--", label=f"settled at {settled}")
         ax.legend(loc="upper right", fontsize="small")
     fig.suptitle("network weights during learning from scratch")
+    return fig
+
+
+ROAD_STYLES = {
+    "road1": ("tab:green", "-"),
+    "road2": ("tab:orange", "--"),
+    "road3": ("tab:blue", "-."),
+}
+
+
+def plot_trajectories(
+    runs: dict[str, Any], ax: Axes | None = None, title: str | None = None
+) -> Figure:
+    """Figs. 6/7: the tracked paths on several roads, with the reference and zone edges.
+
+    ``runs`` maps a road name to a :class:`antislip.tracking.TrackingResult`.
+    """
+    from antislip.roads import FIVE_BAND_EDGES
+
+    fig, ax = _axes(ax, (6.5, 6.5))
+    first = next(iter(runs.values()))
+    ax.plot(first.x_ref, first.y_ref, color="k", lw=0.8, ls=":", label="reference")
+    for i, e in enumerate(FIVE_BAND_EDGES):
+        ax.axhline(e, color="grey", lw=0.6)
+        ax.text(0.0, e, f" zone {i + 1} | zone {i + 2}", fontsize=7, va="bottom", color="grey")
+    for name, r in runs.items():
+        color, ls = ROAD_STYLES.get(name, (None, "-"))
+        ax.plot(r.x, r.y, color=color, ls=ls, lw=1.3, label=name)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.legend(loc="lower right", fontsize="small")
+    ax.set_title(title or "left-turn trajectories")
+    return fig
+
+
+def plot_velocity_segments(
+    result: Any, quantity: str = "omega", ax: Axes | None = None, title: str | None = None
+) -> Figure:
+    """Figs. 8-10: v(t) or omega(t) against its command, segment boundaries marked."""
+    if quantity not in ("v", "omega"):
+        raise ValueError(f"quantity = {quantity!r}; allowed: v, omega")
+    fig, ax = _axes(ax, (8.0, 4.0))
+    t = result.time
+    cmd = result.v_d if quantity == "v" else result.omega_d
+    val = result.v if quantity == "v" else result.omega
+    ax.plot(t, cmd, "k--", lw=1.0, label=f"{quantity}_d")
+    ax.plot(t, val, lw=1.2, label=quantity)
+    for i, (rl, rr, t0, _) in enumerate(result.segments(MIN_SEGMENT)):
+        ax.axvline(t0, color="grey", lw=0.6)
+        ax.text(
+            t0, 0.98, f" seg {i + 1}: ({rl:g}, {rr:g})", transform=ax.get_xaxis_transform(),
+            fontsize=7, va="top", ha="left", rotation=90, color="dimgrey",
+        )  # fmt: skip
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("v [m/s]" if quantity == "v" else "omega [rad/s]")
+    ax.legend(loc="lower right", fontsize="small")
+    ax.set_title(title or f"{quantity}(t)")
     return fig

@@ -5,7 +5,8 @@ intervals and logs into a preallocated array (columns ``L_*``). The velocity con
 picked by an integer code in :func:`velocity_command`, the only place that knows the
 controllers:
 
-* ``VC_DHP = 0``: reserved for the adaptive critic (Section 3), to be plugged in there;
+* ``VC_DHP = 0``: :func:`antislip.dhp.dhp_step`, the adaptive critic (Section 3), learning
+  on while it drives;
 * ``VC_FUZZY = 1``: :func:`antislip.baselines.fuzzy_velocity_control`;
 * ``VC_PI = 2``: :func:`antislip.baselines.pi_velocity_control`.
 
@@ -37,6 +38,7 @@ from antislip.baselines import (
     pi_initial_state,
     pi_velocity_control,
 )
+from antislip.dhp import dhp_step
 from antislip.fuzzy import RuleBaseArrays
 from antislip.integrate import N_STATE, anti_slip_factors, plant_step
 from antislip.path import PathParams, path_point, reference_at_time
@@ -74,8 +76,10 @@ def velocity_command(
         return fuzzy_velocity_control(v, omega, v_d, omega_d, state, params, rb)
     if code == VC_PI:
         return pi_velocity_control(v, omega, v_d, omega_d, state, params)
-    # VC_DHP: the adaptive critic goes here once it exists.
-    raise ValueError("velocity controller code not implemented (0 = DHP is reserved)")
+    if code == VC_DHP:
+        # The adaptive critic keeps learning while it drives (Simulation 2).
+        return dhp_step(state, params, v, omega, v_d, omega_d, True, np.zeros(0))
+    raise ValueError("unknown velocity controller code")
 
 
 @njit(cache=True)
