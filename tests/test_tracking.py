@@ -39,10 +39,20 @@ def test_log_layout_and_determinism() -> None:
     assert a.path_deviation().max() < 0.05  # road 1: follows the path
 
 
-def test_dhp_code_is_reserved() -> None:
-    spec = VelocityControllerSpec("dhp", VC_DHP, np.zeros(1), np.zeros(1))
-    with pytest.raises(ValueError, match="not implemented"):
-        track(spec, TrackingConfig(extra_time=0.0))
+def test_dhp_in_the_velocity_loop_is_the_learning_loop() -> None:
+    # Code 0 dispatches to the adaptive critic, learning on: following the same commands it
+    # must do exactly what the Simulation-1 kernel does with the same controller state.
+    from antislip.controller import DHPController
+    from antislip.learn import run_learning, simulation1_commands
+    from antislip.tracking import velocity_response
+
+    cmd = simulation1_commands(800)
+    ctrl = DHPController(seed=5)
+    spec = VelocityControllerSpec("dhp", VC_DHP, ctrl.settings.packed(), ctrl.state.copy())
+    log = velocity_response(spec, cmd)
+    run = run_learning(ctrl, cmd)
+    assert np.array_equal(log[:, LOG_COLUMNS.index("v")], run.series["v"])
+    assert np.array_equal(log[:, LOG_COLUMNS.index("tau_r")], run.series["tau_r"])
 
 
 def test_bad_inputs_raise() -> None:
