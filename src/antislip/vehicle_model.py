@@ -1,7 +1,8 @@
 """The DHP vehicle model: the no-slip model, linearised, in sampled-data form (Section 3.1).
 
 Substituting rho_l = rho_r = 1 into eq. (4) and taking one first-order (Euler) sampling step
-of length T gives a model that is linear in six parameters:
+of length T gives a model that is linear in eight parameters (six from the physics and
+two offsets, zero nominally):
 
     v(t+1)     = v(t)     + a_l tau_l + a_r tau_r + a_c omega^2     + a_0
     omega(t+1) = omega(t) + c_l tau_l + c_r tau_r + c_c omega v     + c_0
