@@ -206,5 +206,5 @@ def test_negative_torque_pair_is_read_as_a_value(
         ["simulate", "--torque", "-1,2", "--duration", "0.5", "--out", str(tmp_path / "o")], capsys
     )
     assert code == 0, err
-    data = np.load(tmp_path / "o" / "run.npz")
+    data = read_npz(tmp_path / "o" / "run.npz")
     assert data["tau_l"][0] == -1.0 and data["tau_r"][0] == 2.0

@@ -186,10 +186,6 @@ def _truncate(path: Path) -> None:
     path.write_bytes(data[: len(data) // 2])
 
 
-# np.load(path) leaks its file handle when the zip is unreadable (antislip.io.read_npz passes
-# a path); collect it here so the ResourceWarning stays in this test. The leak itself is
-# pinned by the strict xfail below.
-@pytest.mark.filterwarnings("ignore::ResourceWarning")
 def test_truncated_file(saved: tuple[DHPController, Path]) -> None:
     _, path = saved
     _truncate(path)
@@ -197,7 +193,6 @@ def test_truncated_file(saved: tuple[DHPController, Path]) -> None:
     gc.collect()
 
 
-@pytest.mark.xfail(strict=True, reason="io.read_npz leaks the file handle of an unreadable npz")
 def test_truncated_file_does_not_leak_a_file_handle(saved: tuple[DHPController, Path]) -> None:
     _, path = saved
     _truncate(path)

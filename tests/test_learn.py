@@ -76,7 +76,6 @@ def test_same_seed_gives_bit_identical_files(
     outs = [tmp_path / "a", tmp_path / "b", tmp_path / "c"]
     seeds = ["5", "5", "6"]
     for out, seed in zip(outs, seeds, strict=True):
-        # 3010, not 3000: with exactly 3000 steps the CLI crashes (see the xfail below)
         argv = ["learn", "--steps", "3010", "--seed", seed, "--out", str(out)]
         assert cli.main(argv) == cli.EXIT_OK
     capsys.readouterr()
@@ -91,12 +90,6 @@ def test_same_seed_gives_bit_identical_files(
     assert (a / "run.npz").read_bytes() != (c / "run.npz").read_bytes()
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=TypeError,
-    reason="cli._cmd_learn formats rms_v_error with :.4g, but it is None for runs of at most "
-    "3000 steps (no samples after step 3000)",
-)
 def test_short_learn_run_reports_without_a_traceback(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

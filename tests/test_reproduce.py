@@ -13,6 +13,7 @@ import pytest
 from antislip import reproduce as rep
 from antislip.cli import main
 from antislip.controller import DHPController
+from antislip.io import read_npz
 from antislip.params import VehicleParams
 
 PAPER_ROAD2 = [(0.6, 1.0), (0.6, 0.6), (1.0, 1.0), (0.6, 0.6), (1.0, 1.0)]
@@ -152,7 +153,8 @@ def test_reproduction_is_deterministic(tmp_path: Path) -> None:
     a = rep.reproduce(tmp_path / "a", cfg, progress=lambda _: None)
     b = rep.reproduce(tmp_path / "b", cfg, progress=lambda _: None)
     assert a == b
-    ra = np.load(tmp_path / "a" / "sim1" / "run.npz")
-    rb = np.load(tmp_path / "b" / "sim1" / "run.npz")
-    for k in ra.files:
+    ra = read_npz(tmp_path / "a" / "sim1" / "run.npz")
+    rb = read_npz(tmp_path / "b" / "sim1" / "run.npz")
+    assert ra.keys() == rb.keys()
+    for k in ra:
         assert np.array_equal(ra[k], rb[k], equal_nan=True), k

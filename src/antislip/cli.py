@@ -157,9 +157,13 @@ def _cmd_learn(args: argparse.Namespace) -> int:
     if run.status != "ok":
         print(f"antislip learn: {run.status}; wrote what was logged to {out}", file=sys.stderr)
         return EXIT_DIVERGED
+
+    def num(x: float | None, unit: str) -> str:
+        return "n/a (run shorter than 3000 steps)" if x is None else f"{x:.4g} {unit}"
+
     print(
-        f"seed {m['seed']}: {m['status']}, RMS after step 3000: v {m['rms_v_error']:.4g} m/s, "
-        f"omega {m['rms_omega_error']:.4g} rad/s; weights settled at step "
+        f"seed {m['seed']}: {m['status']}, RMS after step 3000: v {num(m['rms_v_error'], 'm/s')}, "
+        f"omega {num(m['rms_omega_error'], 'rad/s')}; weights settled at step "
         f"{m['weights_settled_step']}; success={m['success']}; wrote {out}"
     )
     return EXIT_OK

@@ -47,7 +47,8 @@ def read_npz(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
     Raises ``ValueError`` naming the file when it is missing, truncated or not an npz.
     """
     try:
-        with np.load(path, allow_pickle=False) as data:
+        # Open the file ourselves: np.load(path) leaks its handle when the zip is unreadable.
+        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as data:
             return {k: data[k] for k in data.files}
     except FileNotFoundError:
         raise ValueError(f"{path}: no such file") from None
