@@ -18,8 +18,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from antislip.params import P_B
-from antislip.roads import FieldArrays, field_value, wheel_contacts
+from antislip.params import P_B, ParamsLike
+from antislip.roads import FieldArrays, contacts_from_heading, field_value
 from antislip.slip import reduced_accelerations
 
 N_STATE = 5
@@ -27,19 +27,25 @@ IX, IY, ITHETA, IV, IOMEGA = range(N_STATE)
 
 
 @njit(cache=True)
+def _factors(
+    x: float, y: float, c: float, s: float, v: float, omega: float, b: float, field: FieldArrays
+) -> tuple[float, float, float, float]:
+    # Contact points of eqs. (19)/(20) with the erratum, from the heading's cos/sin so that
+    # the hot path computes them once per stage.
+    xl, yl, xr, yr = contacts_from_heading(x, y, c, s, b)
+    rl, gxl, gyl = field_value(xl, yl, field)
+    rr, gxr, gyr = field_value(xr, yr, field)
+    drl = (v - b * omega) * (c * gxl + s * gyl)
+    drr = (v + b * omega) * (c * gxr + s * gyr)
+    return rl, rr, -drl / (rl * rl), -drr / (rr * rr)
+
+
+@njit(cache=True)
 def anti_slip_factors(
     x: float, y: float, theta: float, v: float, omega: float, p: np.ndarray, field: FieldArrays
 ) -> tuple[float, float, float, float]:
     """(rho_l, rho_r, d/dt(1/rho_l), d/dt(1/rho_r)) at a posture and velocity."""
-    b = p[P_B]
-    xl, yl, xr, yr = wheel_contacts(x, y, theta, b)
-    rl, gxl, gyl = field_value(xl, yl, field)
-    rr, gxr, gyr = field_value(xr, yr, field)
-    c = np.cos(theta)
-    s = np.sin(theta)
-    drl = (v - b * omega) * (c * gxl + s * gyl)
-    drr = (v + b * omega) * (c * gxr + s * gyr)
-    return rl, rr, -drl / (rl * rl), -drr / (rr * rr)
+    return _factors(x, y, np.cos(theta), np.sin(theta), v, omega, p[P_B], field)
 
 
 @njit(cache=True)
@@ -53,16 +59,22 @@ def state_derivative(
     tau_r: float,
     h_v: float,
     h_omega: float,
-    p: np.ndarray,
+    p: ParamsLike,
     variant: int,
     field: FieldArrays,
 ) -> tuple[float, float, float, float, float]:
-    """ds/dt: posture kinematics x' = v cos, y' = v sin, theta' = omega, and eq. (4)."""
-    rl, rr, dil, dir_ = anti_slip_factors(x, y, theta, v, omega, p, field)
+    """ds/dt: posture kinematics x' = v cos, y' = v sin, theta' = omega, and eq. (4).
+
+    ``p`` is the packed parameter array or the same values as a tuple (the integrator
+    passes a tuple: scalars travel without reference counting).
+    """
+    c = np.cos(theta)
+    s = np.sin(theta)
+    rl, rr, dil, dir_ = _factors(x, y, c, s, v, omega, p[P_B], field)
     dv, dw = reduced_accelerations(
         v, omega, tau_l, tau_r, rl, rr, dil, dir_, h_v, h_omega, p, variant
     )
-    return v * np.cos(theta), v * np.sin(theta), omega, dv, dw
+    return v * c, v * s, omega, dv, dw
 
 
 @njit(cache=True)
@@ -80,20 +92,23 @@ def plant_step(
 ) -> None:
     """Advance ``s`` in place by one sampling interval ``T`` with torques held (RK4 sub-steps)."""
     h = T / substeps
+    # The parameters as a tuple of scalars: array arguments cost a reference-count round
+    # trip on every call of the (many, small) functions below.
+    pt = (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7])
     x, y, th, v, w = s[0], s[1], s[2], s[3], s[4]
     for _ in range(substeps):
-        k1 = state_derivative(x, y, th, v, w, tau_l, tau_r, h_v, h_omega, p, variant, field)
+        k1 = state_derivative(x, y, th, v, w, tau_l, tau_r, h_v, h_omega, pt, variant, field)
         k2 = state_derivative(
             x + 0.5 * h * k1[0], y + 0.5 * h * k1[1], th + 0.5 * h * k1[2], v + 0.5 * h * k1[3],
-            w + 0.5 * h * k1[4], tau_l, tau_r, h_v, h_omega, p, variant, field,
+            w + 0.5 * h * k1[4], tau_l, tau_r, h_v, h_omega, pt, variant, field,
         )  # fmt: skip
         k3 = state_derivative(
             x + 0.5 * h * k2[0], y + 0.5 * h * k2[1], th + 0.5 * h * k2[2], v + 0.5 * h * k2[3],
-            w + 0.5 * h * k2[4], tau_l, tau_r, h_v, h_omega, p, variant, field,
+            w + 0.5 * h * k2[4], tau_l, tau_r, h_v, h_omega, pt, variant, field,
         )  # fmt: skip
         k4 = state_derivative(
             x + h * k3[0], y + h * k3[1], th + h * k3[2], v + h * k3[3], w + h * k3[4],
-            tau_l, tau_r, h_v, h_omega, p, variant, field,
+            tau_l, tau_r, h_v, h_omega, pt, variant, field,
         )  # fmt: skip
         x += h / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
         y += h / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])

@@ -11,6 +11,9 @@ from antislip import _validate
 # Index of each entry in the packed float64 array the compiled kernels take.
 P_B, P_D, P_R, P_MC, P_M, P_I, P_IW, P_FRICTION = range(8)
 N_PACKED = 8
+#: What the kernels accept as parameters: :meth:`VehicleParams.packed` or the same values as
+#: a tuple of floats (the integrator's hot path uses a tuple).
+ParamsLike = np.ndarray | tuple[float, ...]
 
 
 @dataclass(frozen=True)

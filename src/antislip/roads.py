@@ -19,7 +19,12 @@ from numba import njit
 
 from antislip import _validate
 
-FieldArrays = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+#: A field packed for the kernels: one flat float64 array (one array, so that passing it
+#: costs one reference-count round trip, not five). Layout:
+#: ``[rho_default, smoothing, n_rect, n_poly,`` then ``n_rect`` rows of
+#: ``x_min, x_max, y_min, y_max, rho``, then per polygon ``n_vertices, rho, x0, y0, x1, ...]``.
+FieldArrays = np.ndarray
+F_HEADER = 4
 
 #: Band edges (in y, metres) of the five-zone layout reconstructed in PAPER-NOTES.
 FIVE_BAND_EDGES = (0.0, 1.5, 4.0, 7.0)
@@ -101,20 +106,24 @@ class AntiSlipField:
         object.__setattr__(self, "polygons", tuple(self.polygons))
         if self.smoothing > 0.0 and self.polygons:
             raise ValueError("smoothing > 0 is only supported for rectangle zones, not polygons")
-        scal = np.array([self.default, self.smoothing])
-        rects = np.array(
-            [[z.x_min, z.x_max, z.y_min, z.y_max, z.rho] for z in self.rectangles], dtype=np.float64
-        ).reshape(-1, 5)
-        verts = [np.asarray(p.vertices, dtype=np.float64) for p in self.polygons]
-        poly_xy = (np.concatenate(verts) if verts else np.zeros((0, 2))).reshape(-1, 2)
-        offsets = np.zeros(len(verts) + 1, dtype=np.int64)
-        offsets[1:] = np.cumsum([len(v) for v in verts]) if verts else []
-        poly_rho = np.array([p.rho for p in self.polygons], dtype=np.float64)
-        object.__setattr__(self, "_arrays", (scal, rects, poly_xy, offsets, poly_rho))
+        parts: list[float] = [
+            self.default,
+            self.smoothing,
+            len(self.rectangles),
+            len(self.polygons),
+        ]
+        for z in self.rectangles:
+            parts += [z.x_min, z.x_max, z.y_min, z.y_max, z.rho]
+        for poly in self.polygons:
+            parts += [len(poly.vertices), poly.rho]
+            parts += [c for v in poly.vertices for c in v]
+        packed = np.array(parts, dtype=np.float64)
+        packed.setflags(write=False)
+        object.__setattr__(self, "_arrays", packed)
 
     @property
     def arrays(self) -> FieldArrays:
-        """The tuple of arrays the compiled kernels take."""
+        """The packed array the compiled kernels take (read-only; see ``FieldArrays``)."""
         return self._arrays
 
     def __call__(self, x: float, y: float) -> float:
@@ -213,12 +222,13 @@ def _edge_weight(x: float, lo: float, hi: float, width: float) -> tuple[float, f
 
 
 @njit(cache=True)
-def _in_polygon(x: float, y: float, xy: np.ndarray, start: int, stop: int) -> bool:
+def _in_polygon(x: float, y: float, f: np.ndarray, start: int, n: int) -> bool:
+    """Even-odd test of (x, y) against the n vertices stored as x, y pairs from f[start]."""
     inside = False
-    j = stop - 1
-    for i in range(start, stop):
-        xi, yi = xy[i, 0], xy[i, 1]
-        xj, yj = xy[j, 0], xy[j, 1]
+    j = start + 2 * (n - 1)
+    for i in range(start, start + 2 * n, 2):
+        xi, yi = f[i], f[i + 1]
+        xj, yj = f[j], f[j + 1]
         if (yi > y) != (yj > y):
             x_cross = xi + (y - yi) * (xj - xi) / (yj - yi)
             if x < x_cross:
@@ -228,32 +238,43 @@ def _in_polygon(x: float, y: float, xy: np.ndarray, start: int, stop: int) -> bo
 
 
 @njit(cache=True)
-def field_value(x: float, y: float, arrays: FieldArrays) -> tuple[float, float, float]:
+def field_value(x: float, y: float, f: FieldArrays) -> tuple[float, float, float]:
     """rho(x, y) and its gradient (d rho/dx, d rho/dy) for a packed field."""
-    scal, rects, poly_xy, offsets, poly_rho = arrays
-    rho = scal[0]
-    width = scal[1]
+    rho = f[0]
+    width = f[1]
+    n_rect = int(f[2])
+    n_poly = int(f[3])
     gx = 0.0
     gy = 0.0
-    for k in range(rects.shape[0]):
-        wx, dwx = _edge_weight(x, rects[k, 0], rects[k, 1], width)
-        if wx == 0.0:
-            continue
-        wy, dwy = _edge_weight(y, rects[k, 2], rects[k, 3], width)
-        w = wx * wy
-        if w == 0.0:
-            continue
-        val = rects[k, 4]
-        # rho <- (1 - w) rho + w val, differentiated by the product rule.
-        gx = (1.0 - w) * gx + (val - rho) * dwx * wy
-        gy = (1.0 - w) * gy + (val - rho) * wx * dwy
-        rho = (1.0 - w) * rho + w * val
-    for k in range(poly_rho.shape[0]):
-        if _in_polygon(x, y, poly_xy, offsets[k], offsets[k + 1]):
-            rho = poly_rho[k]
+    o = F_HEADER
+    for _ in range(n_rect):
+        wx, dwx = _edge_weight(x, f[o], f[o + 1], width)
+        if wx != 0.0:
+            wy, dwy = _edge_weight(y, f[o + 2], f[o + 3], width)
+            w = wx * wy
+            if w != 0.0:
+                val = f[o + 4]
+                # rho <- (1 - w) rho + w val, differentiated by the product rule.
+                gx = (1.0 - w) * gx + (val - rho) * dwx * wy
+                gy = (1.0 - w) * gy + (val - rho) * wx * dwy
+                rho = (1.0 - w) * rho + w * val
+        o += 5
+    for _ in range(n_poly):
+        n = int(f[o])
+        if _in_polygon(x, y, f, o + 2, n):
+            rho = f[o + 1]
             gx = 0.0
             gy = 0.0
+        o += 2 + 2 * n
     return rho, gx, gy
+
+
+@njit(cache=True)
+def contacts_from_heading(
+    x: float, y: float, cos_theta: float, sin_theta: float, b: float
+) -> tuple[float, float, float, float]:
+    """:func:`wheel_contacts` from the heading's cosine and sine (the hot path has them)."""
+    return x - b * sin_theta, y + b * cos_theta, x + b * sin_theta, y - b * cos_theta
 
 
 @njit(cache=True)
@@ -263,6 +284,4 @@ def wheel_contacts(x: float, y: float, theta: float, b: float) -> tuple[float, f
     Eqs. (19)/(20) with the erratum of PAPER-NOTES: the left wheel is the one on the left of
     the heading, ``(x - b sin(theta), y + b cos(theta))``; the right one is its mirror.
     """
-    s = np.sin(theta)
-    c = np.cos(theta)
-    return x - b * s, y + b * c, x + b * s, y - b * c
+    return contacts_from_heading(x, y, np.cos(theta), np.sin(theta), b)

@@ -11,7 +11,6 @@ Reduced state R = (v, omega); the reduced dynamics (4) read
 
 from __future__ import annotations
 
-import numpy as np
 from numba import njit
 
 from antislip import _validate
@@ -24,6 +23,7 @@ from antislip.params import (
     P_M,
     P_MC,
     P_R,
+    ParamsLike,
     VehicleParams,
     variant_code,
 )
@@ -35,7 +35,7 @@ Mat2 = tuple[float, float, float, float]
 
 
 @njit(cache=True)
-def mass_matrix(rho_l: float, rho_r: float, p: np.ndarray) -> Mat2:
+def mass_matrix(rho_l: float, rho_r: float, p: ParamsLike) -> Mat2:
     """M_bar of eq. (14) as (m11, m12, m21, m22)."""
     a = p[P_IW] / (p[P_R] * p[P_R])
     s = 1.0 / (rho_l * rho_l) + 1.0 / (rho_r * rho_r)
@@ -47,7 +47,7 @@ def mass_matrix(rho_l: float, rho_r: float, p: np.ndarray) -> Mat2:
 
 @njit(cache=True)
 def coriolis_matrix(
-    omega: float, rho_l: float, rho_r: float, dinv_l: float, dinv_r: float, p: np.ndarray
+    omega: float, rho_l: float, rho_r: float, dinv_l: float, dinv_r: float, p: ParamsLike
 ) -> Mat2:
     """C_bar of eq. (15), read column-major (PAPER-NOTES), as (c11, c12, c21, c22).
 
@@ -63,7 +63,7 @@ def coriolis_matrix(
 
 
 @njit(cache=True)
-def input_matrix(rho_l: float, rho_r: float, p: np.ndarray, variant: int) -> Mat2:
+def input_matrix(rho_l: float, rho_r: float, p: ParamsLike, variant: int) -> Mat2:
     """B_bar as (b11, b12, b21, b22): eq. (16) (``paper``) or the ``traction`` variant.
 
     ``paper``: (1/r) [[rho_l + 1/rho_l, rho_r + 1/rho_r], [-b (...), b (...)]].
@@ -83,7 +83,7 @@ def input_matrix(rho_l: float, rho_r: float, p: np.ndarray, variant: int) -> Mat
 
 @njit(cache=True)
 def wheel_speeds(
-    v: float, omega: float, rho_l: float, rho_r: float, p: np.ndarray
+    v: float, omega: float, rho_l: float, rho_r: float, p: ParamsLike
 ) -> tuple[float, float]:
     """Wheel angular velocities (phi_l', phi_r') [rad/s] from eq. (9) (the inverse of (18))."""
     r = p[P_R]
@@ -93,7 +93,7 @@ def wheel_speeds(
 
 @njit(cache=True)
 def friction_term(
-    v: float, omega: float, rho_l: float, rho_r: float, p: np.ndarray
+    v: float, omega: float, rho_l: float, rho_r: float, p: ParamsLike
 ) -> tuple[float, float]:
     """Z' F of eq. (17) for viscous friction ``c phi'`` at each wheel joint [N, N m]."""
     c = p[P_FRICTION]
@@ -119,7 +119,7 @@ def reduced_accelerations(
     dinv_r: float,
     h_v: float,
     h_omega: float,
-    p: np.ndarray,
+    p: ParamsLike,
     variant: int,
 ) -> tuple[float, float]:
     """dR/dt from eq. (4): M_bar^-1 (B_bar u - C_bar R - h_bar).
