@@ -160,31 +160,31 @@ def weights_settled_step(
 ) -> int | None:
     """First logged step after which no weight moves more than ``tol`` in any later window.
 
-    ``weights`` is (n_logged, n_weights) sampled at ``steps``. The range (max - min) of every
-    weight over each window [t, t + window] that fits in the record is compared with
+    ``weights`` is (n_logged, n_weights) sampled at evenly spaced ``steps``. The range
+    (max - min) of every weight over each full window [t, t + window] is compared with
     ``tol``; the answer is the first logged step after the last window that exceeded it, or
-    None if the final window itself exceeds it (not settled within the run).
+    None if no full window starts there (not settled within the run). A record shorter
+    than one window is judged by its whole range.
     """
     n = steps.shape[0]
     if n == 0:
         return None
-    last_bad = -1
-    for i in range(n):
-        j = int(np.searchsorted(steps, steps[i] + window, side="right"))
-        if steps[j - 1] - steps[i] < window and j == n and i > 0:
-            break  # the remaining windows are shorter than `window`
-        rng = np.ptp(weights[i:j], axis=0).max()
-        if rng > tol:
-            last_bad = i
-    if last_bad == -1:
+    spacing = int(steps[1] - steps[0]) if n > 1 else 1
+    if n > 1 and not np.all(np.diff(steps) == spacing):
+        raise ValueError("weights_settled_step needs evenly spaced steps")
+    rows = window // spacing  # rows after t inside [t, t + window]
+    if n <= rows:
+        ranges = np.ptp(weights, axis=0).max(keepdims=True)
+    else:
+        view = np.lib.stride_tricks.sliding_window_view(weights, rows + 1, axis=0)
+        ranges = (view.max(axis=-1) - view.min(axis=-1)).max(axis=-1)
+    bad = np.flatnonzero(ranges > tol)
+    if bad.size == 0:
         return int(steps[0])
-    if last_bad + 1 >= n:
+    first_quiet = int(bad[-1]) + 1
+    if first_quiet >= ranges.size:
         return None
-    nxt = last_bad + 1
-    j = int(np.searchsorted(steps, steps[nxt] + window, side="right"))
-    if j >= n and steps[-1] - steps[nxt] < window:
-        return None
-    return int(steps[nxt])
+    return int(steps[first_quiet])
 
 
 def learning_metrics(
