@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 
 import numpy as np
 
@@ -65,3 +66,11 @@ def finite_array(name: str, value: object, shape_tail: tuple[int, ...] | None = 
         bad = np.argwhere(~np.isfinite(arr))[0]
         raise ValueError(f"{name}{bad.tolist()} = {arr[tuple(bad)]} is not finite")
     return arr
+
+
+def only_known_keys(what: str, keys: Iterable[str], known: Iterable[str]) -> None:
+    """Raise naming the first key of ``keys`` not in ``known`` (a typo is an error)."""
+    allowed = sorted(known)
+    unknown = sorted(set(keys) - set(allowed))
+    if unknown:
+        raise ValueError(f"unknown {what} {unknown[0]!r}; allowed: {', '.join(allowed)}")

@@ -137,12 +137,7 @@ class DHPSettings:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> DHPSettings:
         """Build from a dict, rejecting unknown keys by name."""
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ValueError(
-                f"unknown DHP setting {unknown[0]!r}; allowed: {', '.join(sorted(known))}"
-            )
+        _validate.only_known_keys("DHP setting", data, (f.name for f in fields(cls)))
         return cls(**data)
 
 

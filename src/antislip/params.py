@@ -104,12 +104,7 @@ class VehicleParams:
     @classmethod
     def from_dict(cls, data: dict[str, object]) -> VehicleParams:
         """Build from a dict, rejecting unknown keys by name."""
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ValueError(
-                f"unknown vehicle parameter {unknown[0]!r}; allowed: {', '.join(sorted(known))}"
-            )
+        _validate.only_known_keys("vehicle parameter", data, (f.name for f in fields(cls)))
         return cls(**data)  # type: ignore[arg-type]
 
 
