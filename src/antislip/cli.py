@@ -87,6 +87,8 @@ def _add_plant_args(p: argparse.ArgumentParser) -> None:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
+    if args.scenario is not None:
+        return _cmd_with_scenario("simulate", args)
     from antislip import plant, plotting
     from antislip.io import check_writable_dir, save_figure
     from antislip.params import VehicleParams
@@ -122,6 +124,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         run, cfg.road, title=f"open loop on {cfg.road.name}, {cfg.variant} variant, {duration:g} s"
     )
     save_figure(fig, out / "path.png")
+    _write_plain_scenario("simulate", args, out)
     print(
         f"simulated {n} steps ({duration:g} s) on {cfg.road.name} [{cfg.variant}]: "
         f"final x={run.x[-1]:.3f} m, y={run.y[-1]:.3f} m, theta={run.theta[-1]:.3f} rad, "
@@ -131,6 +134,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _cmd_learn(args: argparse.Namespace) -> int:
+    if args.scenario is not None:
+        return _cmd_with_scenario("learn", args)
     from antislip import plotting
     from antislip.controller import DHPSettings
     from antislip.io import check_writable_dir, save_figure
@@ -153,6 +158,7 @@ def _cmd_learn(args: argparse.Namespace) -> int:
     ctrl.save(out / "weights.npz")
     save_figure(plotting.plot_learning_tracking(run), out / "tracking.png")
     save_figure(plotting.plot_learning_weights(run), out / "weights.png")
+    _write_plain_scenario("learn", args, out)
     m = run.metrics
     if run.status != "ok":
         print(f"antislip learn: {run.status}; wrote what was logged to {out}", file=sys.stderr)
@@ -170,6 +176,8 @@ def _cmd_learn(args: argparse.Namespace) -> int:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
+    if args.scenario is not None:
+        return _cmd_with_scenario("reproduce", args)
     from antislip.reproduce import ReproduceConfig, reproduce, verdicts
 
     cfg = ReproduceConfig(
@@ -179,9 +187,92 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         weights=args.weights,
     )
     metrics = reproduce(args.out, cfg)
+    _write_plain_scenario("reproduce", args, Path(args.out))
     for row in verdicts(metrics):
         print(f"{row['verdict']:>15}  [{row['variant']}] {row['claim']}")
     return EXIT_OK
+
+
+# --- scenario files (antislip.scenario) ---------------------------------------------------------
+
+#: Each command's flags as scenario key paths: a flag given with --scenario overrides the file.
+_SCENARIO_KEYS: dict[str, dict[str, str]] = {
+    "simulate": {
+        "road": "road.name", "variant": "plant.variant", "smoothing": "road.smoothing",
+        "T": "plant.T", "substeps": "plant.substeps", "friction": "vehicle.wheel_friction",
+        "disturbance": "plant.disturbance", "seed": "plant.disturbance_seed",
+        "torque": "simulate.torque", "steps": "simulate.torque_steps",
+        "torque_csv": "simulate.torque_csv", "duration": "simulate.duration",
+        "start": "simulate.start", "out": "output.folder",
+    },
+    "learn": {
+        "seed": "seed", "steps": "learn.steps", "alpha": "controller.dhp.alpha",
+        "eta": "controller.dhp.eta", "gamma": "controller.dhp.gamma",
+        "copy_period": "controller.dhp.copy_period", "model": "controller.dhp.model",
+        "variant": "plant.variant", "T": "plant.T", "substeps": "plant.substeps",
+        "decimation": "learn.decimation", "out": "output.folder",
+    },
+    "reproduce": {
+        "out": "output.folder", "seed": "seed", "sim1_steps": "reproduce.sim1_steps",
+        "variants": "reproduce.variants", "weights": "controller.weights",
+    },
+}  # fmt: skip
+
+
+def _given_options(arglist: Sequence[str]) -> set[str]:
+    """The option dests the user actually typed (a parse with every default suppressed)."""
+    parser = build_parser()
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                for a in sub._actions:
+                    a.default = argparse.SUPPRESS
+    return set(vars(parser.parse_args(list(arglist)))) - {"command", "func"}
+
+
+def _scenario_overrides(command: str, args: argparse.Namespace, only: set[str] | None) -> dict:
+    out: dict[str, object] = {}
+    for dest, key in _SCENARIO_KEYS[command].items():
+        value = getattr(args, dest, None)
+        if value is None or (only is not None and dest not in only):
+            continue
+        if dest == "variants":
+            value = value.split(",")
+        out[key] = list(value) if isinstance(value, tuple) else value
+    return out
+
+
+def _cmd_with_scenario(command: str, args: argparse.Namespace) -> int:
+    """``antislip COMMAND --scenario FILE [flags]``: the file, overridden by the given flags."""
+    from antislip.scenario import load_scenario, read_scenario_file, run_scenario
+
+    try:
+        kind = read_scenario_file(args.scenario).get("kind")
+    except ValueError:
+        kind = None  # load_scenario below names the file and the problem
+    if isinstance(kind, str) and kind != command:
+        raise ValueError(
+            f"{args.scenario}: kind = {kind!r}; 'antislip {command} --scenario' runs kind "
+            f"{command!r} (run this file with 'antislip run {args.scenario}')"
+        )
+    given = _given_options(getattr(args, "_argv", [])) - {"scenario"}
+    scn = load_scenario(args.scenario, _scenario_overrides(command, args, given))
+    return run_scenario(scn)
+
+
+def _write_plain_scenario(command: str, args: argparse.Namespace, out: Path) -> None:
+    """Write the scenario a plain command (no --scenario) ran as ``out/scenario.toml``."""
+    from antislip.scenario import load_scenario, write_resolved
+
+    overrides = {"kind": command, **_scenario_overrides(command, args, None)}
+    write_resolved(load_scenario(None, overrides), out)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from antislip.scenario import load_scenario, parse_assignment, run_scenario
+
+    overrides = dict(parse_assignment(a) for a in args.set or [])
+    return run_scenario(load_scenario(args.file, overrides))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -214,6 +305,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="X,Y,THETA", help="initial pose [m, m, rad] (default 0,0,0)",
     )  # fmt: skip
     sim.add_argument("--out", default="out/simulate", help="output folder (default out/simulate)")
+    sim.add_argument("--scenario", metavar="FILE", help="scenario file; flags given override it")
     sim.set_defaults(func=_cmd_simulate)
 
     lrn = sub.add_parser("learn", help="Simulation 1: the adaptive critic learns from scratch")
@@ -233,6 +325,7 @@ def build_parser() -> argparse.ArgumentParser:
     lrn.add_argument("--substeps", type=int, default=2, help="RK4 sub-steps per interval")
     lrn.add_argument("--decimation", type=int, default=10, help="log weights every N steps")
     lrn.add_argument("--out", default="out/learn", help="output folder (default out/learn)")
+    lrn.add_argument("--scenario", metavar="FILE", help="scenario file; flags given override it")
     lrn.set_defaults(func=_cmd_learn)
 
     rep = sub.add_parser("reproduce", help="Simulations 1-3 of the paper, figures and REPORT.md")
@@ -243,14 +336,25 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument(
         "--weights", help="start Simulation 2 from this weights file, skip Simulation 1"
     )
+    rep.add_argument("--scenario", metavar="FILE", help="scenario file; flags given override it")
     rep.set_defaults(func=_cmd_reproduce)
+
+    run = sub.add_parser("run", help="run a scenario file (TOML; see README, 'Scenario files')")
+    run.add_argument("file", metavar="FILE", help="the scenario file, e.g. examples/sim1.toml")
+    run.add_argument(
+        "--set", action="append", metavar="KEY.PATH=VALUE",
+        help="override one key of the file, e.g. --set plant.T=0.02 (repeatable)",
+    )  # fmt: skip
+    run.set_defaults(func=_cmd_run)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code (0 ok, 2 bad input, 3 diverged)."""
     parser = build_parser()
-    args = parser.parse_args(_join_negative_lists(sys.argv[1:] if argv is None else argv))
+    arglist = _join_negative_lists(sys.argv[1:] if argv is None else argv)
+    args = parser.parse_args(arglist)
+    args._argv = arglist  # --scenario tells the flags typed from defaults by it
     func: Callable[[argparse.Namespace], int] | None = getattr(args, "func", None)
     if func is None:
         parser.print_help()
