@@ -124,16 +124,16 @@ def test_simulate_with_steps_and_csv(tmp_path: Path, capsys: pytest.CaptureFixtu
 
 
 BAD_ARGS = [
-    (["--road", "road9"], "unknown road 'road9'"),
+    (["--road", "road9"], "road.name = 'road9'"),
     (["--road", "constant:1.7"], "1.7"),
-    (["--variant", "icy"], "unknown slip variant 'icy'"),
+    (["--variant", "icy"], "plant.variant = 'icy'"),
     (["--T", "0"], "T = 0.0"),
     (["--T", "nan"], "T = nan"),
     (["--substeps", "0"], "substeps = 0"),
     (["--duration", "-1"], "duration = -1.0"),
     (["--friction", "-2"], "wheel_friction = -2.0"),
     (["--smoothing", "-0.1"], "smoothing = -0.1"),
-    (["--torque", "nan,1"], "tau_l = nan"),
+    (["--torque", "nan,1"], "simulate.torque[0] = nan"),
     (["--torque", "1"], "'1' is not 2 comma-separated numbers"),
     (["--disturbance=-1,0"], "disturbance[0] = -1.0"),
     (["--steps", "0:1"], "'0:1' is not of the form"),
@@ -194,7 +194,8 @@ def test_console_script_as_a_user_runs_it(tmp_path: Path) -> None:
     assert proc.stdout == ""
     assert (
         proc.stderr.strip()
-        == "antislip simulate: error: unknown road 'road9'; allowed: road1, road2, road3"
+        == "antislip simulate: error: road.name = 'road9': allowed: 'road1', 'road2', 'road3',"
+        " 'zones' or 'constant:RHO' with RHO in (0, 1] (did you mean 'road3'?)"
     )
 
 

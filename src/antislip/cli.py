@@ -86,110 +86,29 @@ def _add_plant_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the disturbance (default 0)")
 
 
-def _cmd_simulate(args: argparse.Namespace) -> int:
-    if args.scenario is not None:
-        return _cmd_with_scenario("simulate", args)
-    from antislip import plant, plotting
-    from antislip.io import check_writable_dir, save_figure
-    from antislip.params import VehicleParams
-    from antislip.roads import parse_road
+def _cmd_montecarlo(args: argparse.Namespace) -> int:
+    from typing import Any
 
-    params = VehicleParams(wheel_friction=args.friction)
-    cfg = plant.PlantConfig(
-        params=params,
-        variant=args.variant,
-        road=parse_road(args.road, smoothing=args.smoothing),
-        T=args.T,
-        substeps=args.substeps,
-        disturbance=args.disturbance,
-        seed=args.seed,
-    )
-    duration = _validate.positive("duration", args.duration)
-    n = max(1, round(duration / cfg.T))
-    given = [a is not None for a in (args.torque, args.steps, args.torque_csv)]
-    if sum(given) > 1:
-        raise ValueError("give only one of --torque, --steps and --torque-csv")
-    if args.steps is not None:
-        u = plant.stepped_torques(plant.parse_steps(args.steps), n, cfg.T)
-    elif args.torque_csv is not None:
-        u = plant.stepped_torques(plant.read_torque_csv(args.torque_csv), n, cfg.T)
+    from antislip.controller import DHPController
+    from antislip.montecarlo import run_study
+
+    options: dict[str, Any] = {"seed": args.seed, "threads": args.threads}
+    if args.study == "sim1":
+        options["steps"] = args.steps
+        options["variant"] = args.variant
     else:
-        tl, tr = args.torque if args.torque is not None else (2.0, 2.0)
-        u = plant.constant_torques(tl, tr, n)
-    x0, y0, th0 = args.start
-    out = check_writable_dir(args.out)
-    run = plant.simulate(u, cfg, plant.initial_state(x0, y0, th0))
-    run.save(out / "run.npz")
-    fig = plotting.plot_path(
-        run, cfg.road, title=f"open loop on {cfg.road.name}, {cfg.variant} variant, {duration:g} s"
-    )
-    save_figure(fig, out / "path.png")
-    _write_plain_scenario("simulate", args, out)
-    print(
-        f"simulated {n} steps ({duration:g} s) on {cfg.road.name} [{cfg.variant}]: "
-        f"final x={run.x[-1]:.3f} m, y={run.y[-1]:.3f} m, theta={run.theta[-1]:.3f} rad, "
-        f"v={run.v[-1]:.3f} m/s; wrote {out / 'run.npz'} and {out / 'path.png'}"
-    )
-    return EXIT_OK
-
-
-def _cmd_learn(args: argparse.Namespace) -> int:
-    if args.scenario is not None:
-        return _cmd_with_scenario("learn", args)
-    from antislip import plotting
-    from antislip.controller import DHPSettings
-    from antislip.io import check_writable_dir, save_figure
-    from antislip.learn import simulation1
-    from antislip.plant import PlantConfig
-
-    settings = DHPSettings(
-        alpha=args.alpha if args.alpha is not None else DHPSettings.alpha,
-        eta=args.eta if args.eta is not None else DHPSettings.eta,
-        gamma=args.gamma,
-        copy_period=args.copy_period,
-        model=args.model,
-    )
-    plant = PlantConfig(variant=args.variant, T=args.T, substeps=args.substeps)
-    out = check_writable_dir(args.out)
-    ctrl, run = simulation1(
-        seed=args.seed, steps=args.steps, settings=settings, plant=plant, decimation=args.decimation
-    )
-    run.save(out)
-    ctrl.save(out / "weights.npz")
-    save_figure(plotting.plot_learning_tracking(run), out / "tracking.png")
-    save_figure(plotting.plot_learning_weights(run), out / "weights.png")
-    _write_plain_scenario("learn", args, out)
-    m = run.metrics
-    if run.status != "ok":
-        print(f"antislip learn: {run.status}; wrote what was logged to {out}", file=sys.stderr)
-        return EXIT_DIVERGED
-
-    def num(x: float | None, unit: str) -> str:
-        return "n/a (run shorter than 3000 steps)" if x is None else f"{x:.4g} {unit}"
-
-    print(
-        f"seed {m['seed']}: {m['status']}, RMS after step 3000: v {num(m['rms_v_error'], 'm/s')}, "
-        f"omega {num(m['rms_omega_error'], 'rad/s')}; weights settled at step "
-        f"{m['weights_settled_step']}; success={m['success']}; wrote {out}"
-    )
-    return EXIT_OK
-
-
-def _cmd_reproduce(args: argparse.Namespace) -> int:
-    if args.scenario is not None:
-        return _cmd_with_scenario("reproduce", args)
-    from antislip.reproduce import ReproduceConfig, reproduce, verdicts
-
-    cfg = ReproduceConfig(
-        seed=args.seed,
-        sim1_steps=args.sim1_steps,
-        variants=tuple(args.variants.split(",")),
-        weights=args.weights,
-    )
-    metrics = reproduce(args.out, cfg)
-    _write_plain_scenario("reproduce", args, Path(args.out))
-    for row in verdicts(metrics):
-        print(f"{row['verdict']:>15}  [{row['variant']}] {row['claim']}")
+        options.update(
+            rho_range=args.rho_range,
+            width_range=args.width_range,
+            variants=tuple(args.variants.split(",")),
+            controllers=tuple(args.controllers.split(",")),
+            dhp_seed=args.dhp_seed,
+        )
+        if args.weights is not None:
+            options["dhp_start"] = DHPController.load(args.weights)
+    if args.threads is not None:
+        _validate.positive_int("threads", args.threads)
+    run_study(args.study, args.runs, args.out, quiet=args.quiet, **options)
     return EXIT_OK
 
 
@@ -242,10 +161,16 @@ def _scenario_overrides(command: str, args: argparse.Namespace, only: set[str] |
     return out
 
 
-def _cmd_with_scenario(command: str, args: argparse.Namespace) -> int:
-    """``antislip COMMAND --scenario FILE [flags]``: the file, overridden by the given flags."""
-    from antislip.scenario import load_scenario, read_scenario_file, run_scenario
+def _cmd_resolved(args: argparse.Namespace) -> int:
+    """``simulate``, ``learn``, ``reproduce``: the flags, over ``--scenario FILE`` if given,
+    resolved into one scenario and run by :func:`antislip.runner.run_scenario`."""
+    from antislip.runner import run_scenario
+    from antislip.scenario import load_scenario, read_scenario_file
 
+    command = args.command
+    if args.scenario is None:
+        overrides = {"kind": command, **_scenario_overrides(command, args, None)}
+        return run_scenario(load_scenario(None, overrides))
     try:
         kind = read_scenario_file(args.scenario).get("kind")
     except ValueError:
@@ -256,20 +181,12 @@ def _cmd_with_scenario(command: str, args: argparse.Namespace) -> int:
             f"{command!r} (run this file with 'antislip run {args.scenario}')"
         )
     given = _given_options(getattr(args, "_argv", [])) - {"scenario"}
-    scn = load_scenario(args.scenario, _scenario_overrides(command, args, given))
-    return run_scenario(scn)
-
-
-def _write_plain_scenario(command: str, args: argparse.Namespace, out: Path) -> None:
-    """Write the scenario a plain command (no --scenario) ran as ``out/scenario.toml``."""
-    from antislip.scenario import load_scenario, write_resolved
-
-    overrides = {"kind": command, **_scenario_overrides(command, args, None)}
-    write_resolved(load_scenario(None, overrides), out)
+    return run_scenario(load_scenario(args.scenario, _scenario_overrides(command, args, given)))
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from antislip.scenario import load_scenario, parse_assignment, run_scenario
+    from antislip.runner import run_scenario
+    from antislip.scenario import load_scenario, parse_assignment
 
     overrides = dict(parse_assignment(a) for a in args.set or [])
     return run_scenario(load_scenario(args.file, overrides))
@@ -306,7 +223,7 @@ def build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     sim.add_argument("--out", default="out/simulate", help="output folder (default out/simulate)")
     sim.add_argument("--scenario", metavar="FILE", help="scenario file; flags given override it")
-    sim.set_defaults(func=_cmd_simulate)
+    sim.set_defaults(func=_cmd_resolved)
 
     lrn = sub.add_parser("learn", help="Simulation 1: the adaptive critic learns from scratch")
     lrn.add_argument("--seed", type=int, default=0, help="seed of the initial weights (default 0)")
@@ -326,7 +243,7 @@ def build_parser() -> argparse.ArgumentParser:
     lrn.add_argument("--decimation", type=int, default=10, help="log weights every N steps")
     lrn.add_argument("--out", default="out/learn", help="output folder (default out/learn)")
     lrn.add_argument("--scenario", metavar="FILE", help="scenario file; flags given override it")
-    lrn.set_defaults(func=_cmd_learn)
+    lrn.set_defaults(func=_cmd_resolved)
 
     rep = sub.add_parser("reproduce", help="Simulations 1-3 of the paper, figures and REPORT.md")
     rep.add_argument("--out", default="report", help="output folder (default report)")
@@ -337,7 +254,32 @@ def build_parser() -> argparse.ArgumentParser:
         "--weights", help="start Simulation 2 from this weights file, skip Simulation 1"
     )
     rep.add_argument("--scenario", metavar="FILE", help="scenario file; flags given override it")
-    rep.set_defaults(func=_cmd_reproduce)
+    rep.set_defaults(func=_cmd_resolved)
+
+    mc = sub.add_parser(
+        "montecarlo", help="Simulation 1 over many seeds or Simulation 2 over random roads"
+    )
+    mc.add_argument("--study", default="sim1", help="sim1 (seeds) or sim2 (random roads)")
+    mc.add_argument("--runs", type=int, default=100, help="seeds or roads (default 100)")
+    mc.add_argument("--seed", type=int, default=0, help="first seed / road seed (default 0)")
+    mc.add_argument("--steps", type=int, default=10_000, help="sim1: steps per run")
+    mc.add_argument("--variant", default="paper", help="sim1: slip variant (default paper)")
+    mc.add_argument(
+        "--rho-range", type=_float_pair, default=(0.2, 1.0), metavar="LO,HI",
+        help="sim2: range of the random anti-slip factors, in (0, 1] (default 0.2,1)",
+    )  # fmt: skip
+    mc.add_argument(
+        "--width-range", type=_float_pair, default=(1.0, 4.0), metavar="LO,HI",
+        help="sim2: range of the inner band widths [m] (default 1,4)",
+    )  # fmt: skip
+    mc.add_argument("--variants", default="paper,traction", help="sim2: slip variants")
+    mc.add_argument("--controllers", default="fuzzy,pi,dhp", help="sim2: velocity controllers")
+    mc.add_argument("--weights", help="sim2: DHP start weights file (default: Simulation 1)")
+    mc.add_argument("--dhp-seed", type=int, default=0, help="sim2: Simulation 1 seed for DHP")
+    mc.add_argument("--threads", type=int, help="numba threads (default: all cores)")
+    mc.add_argument("--quiet", action="store_true", help="no progress bar")
+    mc.add_argument("--out", default="out/montecarlo", help="output folder")
+    mc.set_defaults(func=_cmd_montecarlo)
 
     run = sub.add_parser("run", help="run a scenario file (TOML; see README, 'Scenario files')")
     run.add_argument("file", metavar="FILE", help="the scenario file, e.g. examples/sim1.toml")

@@ -1,0 +1,252 @@
+"""Running a resolved :class:`antislip.scenario.Scenario`: ``antislip run`` and every command.
+
+Each command line (``simulate``, ``learn``, ``reproduce``, ``run``) resolves its flags or its
+file into a scenario and calls :func:`run_scenario`: one implementation per kind of run.
+The output folder always gets the resolved ``scenario.toml``, so any result can be re-run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import shutil
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from antislip.controller import DHPController
+from antislip.plant import PlantConfig
+from antislip.scenario import (
+    COPIED_NAMES,
+    SCENARIO_FILE,
+    SIMULATION1_COMMANDS,
+    ControllerSpec,
+    LearnSpec,
+    Scenario,
+    SimulateSpec,
+    read_command_csv,
+)
+
+
+def write_resolved(scenario: Scenario, folder: str | os.PathLike[str]) -> Path:
+    """Write ``scenario.toml`` (the resolved scenario) into ``folder``, atomically.
+
+    Files it refers to are copied beside it (``initial_weights.npz``, ``commands.csv``,
+    ``torques.csv``) and referred to by those names, so the folder is self-contained.
+    """
+    from antislip.io import write_text
+
+    out = Path(folder)
+    out.mkdir(parents=True, exist_ok=True)
+    scn = scenario
+
+    def copy(src: str, name: str) -> str:
+        dest = out / name
+        if not (dest.exists() and os.path.samefile(src, dest)):
+            tmp = out / f".{name}.tmp"
+            shutil.copyfile(src, tmp)
+            os.replace(tmp, dest)
+        return str(dest.resolve())
+
+    try:
+        if scn.controller is not None and scn.controller.weights is not None:
+            w = copy(scn.controller.weights, COPIED_NAMES["weights"])
+            scn = dataclasses.replace(
+                scn, controller=dataclasses.replace(scn.controller, weights=w)
+            )
+        if scn.learn is not None and scn.learn.commands != SIMULATION1_COMMANDS:
+            c = copy(scn.learn.commands, COPIED_NAMES["commands"])
+            scn = dataclasses.replace(scn, learn=dataclasses.replace(scn.learn, commands=c))
+        if scn.simulate is not None and scn.simulate.torque_csv is not None:
+            c = copy(scn.simulate.torque_csv, COPIED_NAMES["torque_csv"])
+            scn = dataclasses.replace(scn, simulate=dataclasses.replace(scn.simulate, torque_csv=c))
+    except OSError as exc:
+        raise ValueError(f"cannot copy into {str(out)!r}: {exc.strerror or exc}") from None
+    return write_text(out / SCENARIO_FILE, scn.to_toml(relative_to=out.resolve()))
+
+
+def _dhp_controller(scn: Scenario, quiet: bool = False) -> DHPController:
+    """The DHP controller a scenario starts from: its weights file, pretrained, or fresh."""
+    from antislip.learn import simulation1
+
+    ctl = scn.controller or ControllerSpec()
+    if ctl.weights is not None:
+        loaded = DHPController.load(ctl.weights, params=scn.vehicle)
+        return DHPController(ctl.dhp, scn.vehicle, scn.T, scn.seed, state=loaded.state)
+    if scn.kind == "track" and ctl.pretrain_steps > 0:
+        if not quiet:
+            print(
+                f"pretraining the adaptive critic: Simulation 1, seed {scn.seed}, "
+                f"{ctl.pretrain_steps} steps",
+                file=sys.stderr,
+            )
+        plant = PlantConfig(params=scn.vehicle, T=scn.T, substeps=scn.substeps)
+        ctrl, run = simulation1(scn.seed, ctl.pretrain_steps, ctl.dhp, plant)
+        if run.status != "ok":
+            raise ValueError(f"pretraining (controller.pretrain_steps) {run.status}")
+        return ctrl
+    return DHPController(ctl.dhp, scn.vehicle, scn.T, scn.seed)
+
+
+def _run_simulate(scn: Scenario, out: Path) -> int:
+    from antislip import plant, plotting
+    from antislip.io import save_figure
+
+    s = scn.simulate or SimulateSpec()
+    cfg = scn.plant_config()
+    n = max(1, round(s.duration / cfg.T))
+    if s.torque_steps is not None:
+        u = plant.stepped_torques(plant.parse_steps(s.torque_steps), n, cfg.T)
+    elif s.torque_csv is not None:
+        u = plant.stepped_torques(plant.read_torque_csv(s.torque_csv), n, cfg.T)
+    else:
+        tl, tr = s.torque or (2.0, 2.0)
+        u = plant.constant_torques(tl, tr, n)
+    run = plant.simulate(u, cfg, plant.initial_state(*s.start))
+    run.save(out / "run.npz")
+    if not all(np.all(np.isfinite(a)) for a in run.arrays().values()):
+        print(f"antislip run: the simulation diverged; wrote {out / 'run.npz'}", file=sys.stderr)
+        return 3
+    fig = plotting.plot_path(
+        run,
+        cfg.road,
+        title=f"open loop on {cfg.road.name}, {cfg.variant} variant, {s.duration:g} s",
+    )
+    save_figure(fig, out / "path.png")
+    print(
+        f"simulated {n} steps ({s.duration:g} s) on {cfg.road.name} [{cfg.variant}]: "
+        f"final x={run.x[-1]:.3f} m, y={run.y[-1]:.3f} m, theta={run.theta[-1]:.3f} rad, "
+        f"v={run.v[-1]:.3f} m/s; wrote {out / 'run.npz'} and {out / 'path.png'}"
+    )
+    return 0
+
+
+def _run_learn(scn: Scenario, out: Path) -> int:
+    from antislip import plant as plant_mod
+    from antislip import plotting
+    from antislip.io import save_figure
+    from antislip.learn import run_learning, simulation1_commands
+
+    lrn = scn.learn or LearnSpec()
+    cfg = scn.plant_config()
+    ctrl = _dhp_controller(scn)
+    if lrn.commands == SIMULATION1_COMMANDS:
+        commands = simulation1_commands(lrn.steps, cfg.T)
+    else:
+        commands = plant_mod.stepped_torques(read_command_csv(lrn.commands), lrn.steps, cfg.T)
+    run = run_learning(ctrl, commands, cfg, decimation=lrn.decimation)
+    run.save(out)
+    ctrl.save(out / "weights.npz")
+    save_figure(plotting.plot_learning_tracking(run), out / "tracking.png")
+    save_figure(plotting.plot_learning_weights(run), out / "weights.png")
+    m = run.metrics
+    if run.status != "ok":
+        print(f"antislip run: {run.status}; wrote what was logged to {out}", file=sys.stderr)
+        return 3
+
+    def num(x: float | None, unit: str) -> str:
+        return "n/a (run shorter than 3000 steps)" if x is None else f"{x:.4g} {unit}"
+
+    print(
+        f"seed {m['seed']}: {m['status']}, RMS after step 3000: v {num(m['rms_v_error'], 'm/s')}, "
+        f"omega {num(m['rms_omega_error'], 'rad/s')}; weights settled at step "
+        f"{m['weights_settled_step']}; success={m['success']}; wrote {out}"
+    )
+    return 0
+
+
+def _run_track(scn: Scenario, out: Path) -> int:
+    from antislip import plotting
+    from antislip.io import save_figure, write_json, write_npz
+    from antislip.metrics import segment_metrics, tracking_summary
+    from antislip.tracking import (
+        VC_DHP,
+        TrackingConfig,
+        VelocityControllerSpec,
+        fuzzy_controller,
+        pi_controller,
+        track,
+    )
+
+    ctl = scn.controller or ControllerSpec()
+    if ctl.name == "dhp":
+        ctrl = _dhp_controller(scn)
+        spec = VelocityControllerSpec("dhp", VC_DHP, ctrl.settings.packed(), ctrl.state.copy())
+    elif ctl.name == "pi":
+        spec = pi_controller(ctl.pi)
+    else:
+        spec = fuzzy_controller(ctl.fuzzy)
+    assert scn.path is not None and scn.posture is not None  # resolved for kind "track"
+    cfg = TrackingConfig(scn.plant_config(), scn.path, scn.posture, scn.extra_time)
+    res = track(spec, cfg)
+    arrays = res.arrays()
+    arrays["final_state"] = res.final_state
+    write_npz(out / "run.npz", arrays)
+    if not np.all(np.isfinite(res.log)):
+        print(f"antislip run: the tracking run diverged; wrote {out / 'run.npz'}", file=sys.stderr)
+        return 3
+    summary = tracking_summary(res)
+    write_json(
+        out / "metrics.json",
+        _jsonable({"summary": summary, "segments": segment_metrics(res), "config": res.config}),
+    )
+    title = f"{ctl.name} velocity control on {cfg.plant.road.name}, {cfg.plant.variant} variant"
+    save_figure(plotting.plot_path(res, cfg.plant.road, title=title), out / "path.png")
+    for q in ("v", "omega"):
+        save_figure(
+            plotting.plot_velocity_segments(res, q, title=f"{q}(t), {title}"), out / f"{q}.png"
+        )
+    print(
+        f"tracked the left turn with {ctl.name} on {cfg.plant.road.name} [{cfg.plant.variant}]: "
+        f"RMS v error {summary['rms_v_error']:.4g} m/s, omega {summary['rms_omega_error']:.4g} "
+        f"rad/s, max path deviation {summary['max_path_deviation']:.3g} m; wrote {out}"
+    )
+    return 0
+
+
+def _jsonable(obj: Any) -> Any:
+    """``obj`` with non-finite floats (infinite zone bounds) spelled as strings, for JSON."""
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return repr(obj)
+    return obj
+
+
+def _run_reproduce(scn: Scenario, out: Path) -> int:
+    from antislip.reproduce import reproduce, verdicts
+
+    metrics = reproduce(out, scn.reproduce_config())
+    for row in verdicts(metrics):
+        print(f"{row['verdict']:>15}  [{row['variant']}] {row['claim']}")
+    return 0
+
+
+_RUNNERS: dict[str, Callable[[Scenario, Path], int]] = {
+    "simulate": _run_simulate,
+    "learn": _run_learn,
+    "track": _run_track,
+    "reproduce": _run_reproduce,
+}
+
+
+def run_scenario(scenario: Scenario) -> int:
+    """Run a scenario, write its results and ``scenario.toml`` into its output folder.
+
+    Returns the exit code: 0 done, 3 the run diverged (what was logged is written). Bad input
+    raises ``ValueError``.
+    """
+    from antislip.io import check_writable_dir
+
+    out = check_writable_dir(scenario.output)
+    write_resolved(scenario, out)
+    return _RUNNERS[scenario.kind](scenario, out)
+
+
+__all__ = ["run_scenario", "write_resolved"]
