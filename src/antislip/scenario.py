@@ -9,8 +9,8 @@ the velocity controller and its settings, seeds, lengths and the output folder.
 :func:`load_scenario` reads and validates a file (with overrides) into a frozen
 :class:`Scenario` with every default filled in; :meth:`Scenario.to_toml` writes it back (the
 *resolved* scenario); :func:`antislip.runner.run_scenario` runs it and writes the results
-and the resolved scenario, ``scenario.toml``, into the output folder, so ``antislip run DIR/scenario.toml``
-repeats the run bit for bit. Files the scenario refers to (initial weights, command or torque
+and the resolved scenario, ``scenario.toml``, into the output folder, so
+``antislip run DIR/scenario.toml`` repeats the run bit for bit. Files the scenario refers to (initial weights, command or torque
 CSVs) are copied beside it, so a result folder is self-contained.
 
 Every problem with a file ends in one ``ValueError`` line naming the key path (for example
