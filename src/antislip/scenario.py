@@ -10,8 +10,9 @@ the velocity controller and its settings, seeds, lengths and the output folder.
 :class:`Scenario` with every default filled in; :meth:`Scenario.to_toml` writes it back (the
 *resolved* scenario); :func:`antislip.runner.run_scenario` runs it and writes the results
 and the resolved scenario, ``scenario.toml``, into the output folder, so
-``antislip run DIR/scenario.toml`` repeats the run bit for bit. Files the scenario refers to (initial weights, command or torque
-CSVs) are copied beside it, so a result folder is self-contained.
+``antislip run DIR/scenario.toml`` repeats the run bit for bit. Files the scenario refers
+to (initial weights, command or torque CSVs) are copied beside it, so a result folder is
+self-contained.
 
 Every problem with a file ends in one ``ValueError`` line naming the key path (for example
 ``vehicle.m_c``), the value found and what is allowed; unknown keys get a "did you mean"
