@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from antislip.params import P_B, ParamsLike
+from antislip.params import P_B, P_CAP_L, P_CAP_R, ParamsLike
 from antislip.roads import FieldArrays, contacts_from_heading, field_value
 from antislip.slip import reduced_accelerations
 
@@ -28,13 +28,25 @@ IX, IY, ITHETA, IV, IOMEGA = range(N_STATE)
 
 @njit(cache=True)
 def _factors(
-    x: float, y: float, c: float, s: float, v: float, omega: float, b: float, field: FieldArrays
+    x: float,
+    y: float,
+    c: float,
+    s: float,
+    v: float,
+    omega: float,
+    p: ParamsLike,
+    field: FieldArrays,
 ) -> tuple[float, float, float, float]:
     # Contact points of eqs. (19)/(20) with the erratum, from the heading's cos/sin so that
     # the hot path computes them once per stage.
+    b = p[P_B]
     xl, yl, xr, yr = contacts_from_heading(x, y, c, s, b)
     rl, gxl, gyl = field_value(xl, yl, field)
     rr, gxr, gyr = field_value(xr, yr, field)
+    if rl > p[P_CAP_L]:  # a capped wheel (fault injection) sees a flat, low factor
+        rl, gxl, gyl = p[P_CAP_L], 0.0, 0.0
+    if rr > p[P_CAP_R]:
+        rr, gxr, gyr = p[P_CAP_R], 0.0, 0.0
     drl = (v - b * omega) * (c * gxl + s * gyl)
     drr = (v + b * omega) * (c * gxr + s * gyr)
     return rl, rr, -drl / (rl * rl), -drr / (rr * rr)
@@ -45,7 +57,7 @@ def anti_slip_factors(
     x: float, y: float, theta: float, v: float, omega: float, p: np.ndarray, field: FieldArrays
 ) -> tuple[float, float, float, float]:
     """(rho_l, rho_r, d/dt(1/rho_l), d/dt(1/rho_r)) at a posture and velocity."""
-    return _factors(x, y, np.cos(theta), np.sin(theta), v, omega, p[P_B], field)
+    return _factors(x, y, np.cos(theta), np.sin(theta), v, omega, p, field)
 
 
 @njit(cache=True)
@@ -70,7 +82,7 @@ def state_derivative(
     """
     c = np.cos(theta)
     s = np.sin(theta)
-    rl, rr, dil, dir_ = _factors(x, y, c, s, v, omega, p[P_B], field)
+    rl, rr, dil, dir_ = _factors(x, y, c, s, v, omega, p, field)
     dv, dw = reduced_accelerations(
         v, omega, tau_l, tau_r, rl, rr, dil, dir_, h_v, h_omega, p, variant
     )
@@ -94,7 +106,7 @@ def plant_step(
     h = T / substeps
     # The parameters as a tuple of scalars: array arguments cost a reference-count round
     # trip on every call of the (many, small) functions below.
-    pt = (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7])
+    pt = (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9])
     x, y, th, v, w = s[0], s[1], s[2], s[3], s[4]
     for _ in range(substeps):
         k1 = state_derivative(x, y, th, v, w, tau_l, tau_r, h_v, h_omega, pt, variant, field)

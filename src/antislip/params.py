@@ -9,8 +9,8 @@ import numpy as np
 from antislip import _validate
 
 # Index of each entry in the packed float64 array the compiled kernels take.
-P_B, P_D, P_R, P_MC, P_M, P_I, P_IW, P_FRICTION = range(8)
-N_PACKED = 8
+P_B, P_D, P_R, P_MC, P_M, P_I, P_IW, P_FRICTION, P_CAP_L, P_CAP_R = range(10)
+N_PACKED = 10
 #: What the kernels accept as parameters: :meth:`VehicleParams.packed` or the same values as
 #: a tuple of floats (the integrator's hot path uses a tuple).
 ParamsLike = np.ndarray | tuple[float, ...]
@@ -85,7 +85,11 @@ class VehicleParams:
         return self.I_c + self.m_c * self.d**2 + 2.0 * self.m_w * self.b**2 + 2.0 * self.I_m
 
     def packed(self) -> np.ndarray:
-        """Return the float64 array the compiled kernels take (indices ``P_*`` above)."""
+        """Return the float64 array the compiled kernels take (indices ``P_*`` above).
+
+        Beyond the robot's figures it holds the two grip caps ``P_CAP_L``, ``P_CAP_R``
+        (1: no cap), which fault injection lowers.
+        """
         out = np.empty(N_PACKED)
         out[P_B] = self.b
         out[P_D] = self.d
@@ -95,6 +99,10 @@ class VehicleParams:
         out[P_I] = self.I
         out[P_IW] = self.I_w
         out[P_FRICTION] = self.wheel_friction
+        # Grip caps: rho_l = min(rho(x_l, y_l), cap_l), likewise right. 1 leaves the road's
+        # factor as it is; antislip.faults lowers one to inject a sudden loss of grip.
+        out[P_CAP_L] = 1.0
+        out[P_CAP_R] = 1.0
         return out
 
     def to_dict(self) -> dict[str, float]:
