@@ -1,0 +1,133 @@
+"""Fault injection for closed-loop runs: sensor noise, weak or saturated actuators, lost grip.
+
+A :class:`Faults` record is packed into a small float array for the compiled loops and,
+for the noise, a pre-drawn (N, 2) array; both are applied by the kernels here, so every
+closed loop treats faults the same way:
+
+* measurement noise: the velocity controller sees (v + n_v, omega + n_omega), Gaussian,
+  drawn from ``SeedSequence(noise_seed)``; the plant and the logged R are the true ones;
+* a weakened actuator: one wheel delivers ``weak_factor`` times the commanded torque;
+* torque saturation: what the motors deliver is clipped to +-``torque_saturation``;
+* lost grip: from ``grip_loss_time`` on, one wheel's anti-slip factor is at most
+  ``grip_loss_rho`` wherever it is (the grip caps of :mod:`antislip.params`).
+
+The weakening acts before the saturation (a weak motor saturates at the same torque).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from numba import njit
+
+from antislip import _validate
+from antislip.params import P_CAP_L, P_CAP_R
+
+WHEELS = ("none", "left", "right")
+F_SAT, F_WEAK_L, F_WEAK_R, F_LOSS_TIME = range(4)
+N_FAULTS = 4
+
+
+@dataclass(frozen=True)
+class Faults:
+    """Faults injected into a closed-loop run (all off by default).
+
+    Parameters
+    ----------
+    noise_v, noise_omega : float
+        Standard deviation of the measurement noise on v [m/s] and omega [rad/s].
+    noise_seed : int
+        Seed of the noise stream.
+    torque_saturation : float
+        Largest torque magnitude a motor delivers [N m]; ``inf`` for none.
+    weak_wheel : {"none", "left", "right"}
+        The wheel whose actuator is weakened.
+    weak_factor : float
+        Fraction of the commanded torque the weak actuator delivers, in (0, 1].
+    grip_loss_wheel : {"none", "left", "right"}
+        The wheel that loses grip.
+    grip_loss_time : float
+        When it loses grip [s].
+    grip_loss_rho : float
+        Its anti-slip factor from then on (at most), in (0, 1]; 0.2 by default.
+    """
+
+    noise_v: float = 0.0
+    noise_omega: float = 0.0
+    noise_seed: int = 0
+    torque_saturation: float = math.inf
+    weak_wheel: str = "none"
+    weak_factor: float = 1.0
+    grip_loss_wheel: str = "none"
+    grip_loss_time: float = 0.0
+    grip_loss_rho: float = 0.2
+
+    def __post_init__(self) -> None:
+        for name in ("noise_v", "noise_omega", "grip_loss_time"):
+            object.__setattr__(self, name, _validate.non_negative(name, getattr(self, name)))
+        sat = float(self.torque_saturation)
+        if math.isnan(sat) or sat <= 0.0:
+            raise ValueError(f"torque_saturation = {sat} must be > 0 (inf for none)")
+        object.__setattr__(self, "torque_saturation", sat)
+        for name in ("weak_factor", "grip_loss_rho"):
+            object.__setattr__(self, name, _validate.anti_slip_factor(name, getattr(self, name)))
+        for name in ("weak_wheel", "grip_loss_wheel"):
+            if getattr(self, name) not in WHEELS:
+                raise ValueError(
+                    f"{name} = {getattr(self, name)!r} is not allowed; allowed: {', '.join(WHEELS)}"
+                )
+        if isinstance(self.noise_seed, bool) or not isinstance(self.noise_seed, int):
+            raise ValueError(f"noise_seed = {self.noise_seed!r} must be an integer")
+
+    @property
+    def any(self) -> bool:
+        """Whether any fault is switched on."""
+        return self != Faults()
+
+    def packed(self) -> np.ndarray:
+        """The array :func:`actuate` and :func:`plant_params_at` take."""
+        out = np.empty(N_FAULTS)
+        out[F_SAT] = self.torque_saturation
+        out[F_WEAK_L] = self.weak_factor if self.weak_wheel == "left" else 1.0
+        out[F_WEAK_R] = self.weak_factor if self.weak_wheel == "right" else 1.0
+        out[F_LOSS_TIME] = self.grip_loss_time if self.grip_loss_wheel != "none" else math.inf
+        return out
+
+    def noise(self, n: int, k0: int = 0) -> np.ndarray:
+        """The (n, 2) measurement-noise samples of steps k0 .. k0 + n - 1."""
+        out = np.zeros((n, 2))
+        if self.noise_v > 0.0 or self.noise_omega > 0.0:
+            rng = np.random.default_rng(np.random.SeedSequence(self.noise_seed))
+            draws = rng.standard_normal((k0 + n, 2))[k0:]
+            out[:] = draws * np.array([self.noise_v, self.noise_omega])
+        return out
+
+    def plant_params_after_loss(self, p: np.ndarray) -> np.ndarray:
+        """The packed plant parameters once grip is lost (a copy with one cap lowered)."""
+        q = p.copy()
+        if self.grip_loss_wheel == "left":
+            q[P_CAP_L] = self.grip_loss_rho
+        elif self.grip_loss_wheel == "right":
+            q[P_CAP_R] = self.grip_loss_rho
+        return q
+
+    def to_dict(self) -> dict[str, object]:
+        """All fields (``inf`` saturation as the string "inf", for JSON)."""
+        d = asdict(self)
+        if math.isinf(self.torque_saturation):
+            d["torque_saturation"] = "inf"
+        return d
+
+
+NO_FAULTS = Faults()
+
+
+@njit(cache=True)
+def actuate(tau_l: float, tau_r: float, fp: np.ndarray) -> tuple[float, float]:
+    """The torques the motors deliver for commanded ones: weakened, then saturated."""
+    tl = tau_l * fp[F_WEAK_L]
+    tr = tau_r * fp[F_WEAK_R]
+    sat = fp[F_SAT]
+    return min(max(tl, -sat), sat), min(max(tr, -sat), sat)
