@@ -34,6 +34,7 @@ reproduce: $(VENV)/.installed
 
 bench: $(VENV)/.installed
 	$(BIN)/python bench/bench.py
+	MPLBACKEND=Agg $(BIN)/python bench/closed_loop.py
 
 clean:
 	rm -rf $(VENV) build dist src/*.egg-info .pytest_cache .mypy_cache .ruff_cache

@@ -213,3 +213,43 @@ def plot_velocity_segments(
     ax.legend(loc="lower right", fontsize="small")
     ax.set_title(title or f"{quantity}(t)")
     return fig
+
+
+def plot_distribution(
+    groups: dict[str, np.ndarray],
+    quantity: str,
+    *,
+    kind: str = "box",
+    title: str | None = None,
+    ax: Axes | None = None,
+) -> Figure:
+    """Distribution of one metric per group (e.g. per controller) of a Monte Carlo study.
+
+    ``kind="box"``: one box plot per group; ``"hist"``: overlaid histograms. Non-finite
+    values (diverged runs, metrics that do not exist) are left out and counted in the label.
+    """
+    if kind not in ("box", "hist"):
+        raise ValueError(f"kind = {kind!r} is not allowed; allowed: box, hist")
+    fig, ax = _axes(ax, (6.5, 4.0))
+    names = list(groups)
+    clean = [np.asarray(groups[g], dtype=float) for g in names]
+    finite = [c[np.isfinite(c)] for c in clean]
+    labels = [
+        f"{g} (n={f.size}" + (f", {c.size - f.size} n/a)" if c.size > f.size else ")")
+        for g, c, f in zip(names, clean, finite, strict=True)
+    ]
+    if kind == "box":
+        shown = [f if f.size else np.array([np.nan]) for f in finite]
+        ax.boxplot(shown, showfliers=True)
+        ax.set_xticks(range(1, len(names) + 1), labels, rotation=15)
+        ax.set_ylabel(quantity)
+    else:
+        for f, lab in zip(finite, labels, strict=True):
+            if f.size:
+                ax.hist(f, bins=min(40, max(5, f.size // 5)), alpha=0.5, label=lab)
+        ax.set_xlabel(quantity)
+        ax.set_ylabel("runs")
+        ax.legend(fontsize="small")
+    ax.set_title(title or quantity)
+    ax.grid(True, alpha=0.3)
+    return fig

@@ -1,0 +1,554 @@
+"""Monte Carlo studies over many seeds and random roads, on the batch engine.
+
+* Simulation 1 over N seeds (:func:`simulation1_study`): success rate, the distribution of
+  the RMS velocity errors (steps 3000..) and of the weights' settling step.
+* Simulation 2 over N random roads (:func:`simulation2_study`): five bands in y with
+  anti-slip factors drawn uniformly from a range, random widths of the three inner bands,
+  under each slip variant, for each velocity controller (fuzzy, PI, DHP starting from the
+  weights of Simulation 1). Per run: the maximum distance to the trajectory the same
+  controller drives on road 1 (all rho = 1) under the same variant (time-aligned, the
+  paper's "maximum distance between two trajectories" with the dry road as one of them),
+  the largest deviation from the reference path and the RMS velocity errors.
+
+Road i is drawn from child i of ``SeedSequence(seed)``, so a road does not depend on how
+many others are drawn. ``antislip montecarlo`` (:func:`run_study`) writes ``runs.csv`` (one
+typed record a run), ``summary.json``, one figure a metric, and prints a summary table.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import astuple, dataclass, field, fields
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+from antislip import _validate
+from antislip.batch import BatchResult, BatchRun, dhp_controller, run_batch
+from antislip.controller import DHPController, DHPSettings
+from antislip.io import check_writable_dir, save_figure, write_json, write_text
+from antislip.learn import STATUS_OK, simulation1
+from antislip.plant import PlantConfig
+from antislip.roads import FIVE_BAND_EDGES, five_band_field, road
+from antislip.tracking import VC_DHP, TrackingConfig, VelocityControllerSpec, controller_by_name
+
+STUDIES = ("sim1", "sim2")
+CONTROLLERS = ("fuzzy", "pi", "dhp")
+VARIANTS = ("paper", "traction")
+#: Default range of the random anti-slip factors and of the inner band widths [m].
+RHO_RANGE = (0.2, 1.0)
+WIDTH_RANGE = (1.0, 4.0)
+#: Runs handed to the kernel per call (the progress bar moves between calls).
+CHUNK = 64
+
+
+# --- progress bar ----------------------------------------------------------------------------
+
+
+class ProgressBar:
+    """A one-line progress bar on stderr, updated in place; silent unless a terminal."""
+
+    def __init__(
+        self, label: str, *, stream: IO[str] | None = None, enabled: bool | None = None
+    ) -> None:
+        self.stream = stream or sys.stderr
+        self.label = label
+        self.enabled = self.stream.isatty() if enabled is None else enabled
+        self.t0 = time.perf_counter()
+        self._shown = False
+
+    def __call__(self, done: int, total: int) -> None:
+        if not self.enabled:
+            return
+        frac = done / total if total else 1.0
+        width = 30
+        bar = "#" * int(round(frac * width))
+        dt = time.perf_counter() - self.t0
+        eta = dt / frac - dt if frac > 0 else 0.0
+        self.stream.write(
+            f"\r{self.label} [{bar:<{width}}] {100 * frac:5.1f}% {done}/{total} runs"
+            f" {dt:6.1f} s, ~{eta:.0f} s left "
+        )
+        self.stream.flush()
+        self._shown = True
+
+    def close(self) -> None:
+        """End the line (if anything was shown)."""
+        if self.enabled and self._shown:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+# --- records -----------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Sim1Record:
+    """One Simulation-1 run of a study (None: the quantity does not exist for the run)."""
+
+    seed: int
+    status: str
+    success: bool
+    rms_v_error: float | None
+    rms_omega_error: float | None
+    rms_v_error_first_1000: float | None
+    rms_omega_error_first_1000: float | None
+    max_abs_v_error: float | None
+    max_abs_omega_error: float | None
+    weights_settled_step: int | None
+
+
+@dataclass(frozen=True)
+class Sim2Record:
+    """One run of Simulation 2 on a random road."""
+
+    road_index: int
+    variant: str
+    controller: str
+    rho_1: float
+    rho_2: float
+    rho_3: float
+    rho_4: float
+    rho_5: float
+    edge_1: float
+    edge_2: float
+    edge_3: float
+    edge_4: float
+    status: str
+    max_distance: float | None
+    max_path_deviation: float | None
+    rms_v_error: float | None
+    rms_omega_error: float | None
+    max_abs_torque: float | None
+
+
+def _offset(
+    progress: Callable[[int, int], None] | None, start: int, total: int, per: int = 1
+) -> Callable[[int, int], None] | None:
+    """A batch's progress (runs done in this call) as the study's (seeds or roads done)."""
+    if progress is None:
+        return None
+    report = progress
+
+    def update(done: int, _total: int) -> None:
+        report(start + done // per, total)
+
+    return update
+
+
+def _num(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+def _status(code: int) -> str:
+    return "ok" if code == STATUS_OK else f"diverged at step {code}"
+
+
+@dataclass(frozen=True)
+class StudyResult:
+    """The records of a study, its configuration and wall time."""
+
+    study: str
+    records: tuple[Any, ...] = field(repr=False)
+    config: dict[str, Any] = field(default_factory=dict)
+    seconds: float = 0.0
+
+    def column(self, name: str, **where: Any) -> np.ndarray:
+        """One field of every record (matching ``where``) as floats (None -> nan)."""
+        out = [
+            np.nan if getattr(r, name) is None else float(getattr(r, name))
+            for r in self.records
+            if all(getattr(r, k) == v for k, v in where.items())
+        ]
+        return np.array(out, dtype=float)
+
+    def to_csv(self) -> str:
+        """The records as CSV text (header: the record's fields; empty cell for None)."""
+        if not self.records:
+            return ""
+        names = [f.name for f in fields(self.records[0])]
+        lines = [",".join(names)]
+        for r in self.records:
+            cells = []
+            for v in astuple(r):
+                if v is None:
+                    cells.append("")
+                elif isinstance(v, float):
+                    cells.append(repr(v))
+                else:
+                    cells.append(str(v))
+            lines.append(",".join(cells))
+        return "\n".join(lines) + "\n"
+
+
+# --- Simulation 1 --------------------------------------------------------------------------------
+
+
+def simulation1_study(
+    runs: int,
+    seed: int = 0,
+    steps: int = 10_000,
+    settings: DHPSettings | None = None,
+    variant: str = "paper",
+    *,
+    threads: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> StudyResult:
+    """Simulation 1 from seeds ``seed .. seed + runs - 1``."""
+    runs = _validate.positive_int("runs", runs)
+    steps = _validate.positive_int("steps", steps)
+    st = settings or DHPSettings()
+    pc = PlantConfig(variant=variant)
+    seeds = np.arange(seed, seed + runs)
+    t0 = time.perf_counter()
+    records: list[Sim1Record] = []
+    # Build the runs chunk by chunk: memory stays O(chunk) besides the records.
+    for start in range(0, runs, CHUNK * 8):
+        part = seeds[start : start + CHUNK * 8]
+        batch = [
+            BatchRun(dhp_controller(st, int(s), pc.params, pc.T), pc, steps=steps) for s in part
+        ]
+        res = run_batch(
+            batch, threads=threads, chunk=CHUNK, progress=_offset(progress, start, runs)
+        )
+        records += _sim1_records(part, res)
+    config = {"study": "sim1", "runs": runs, "seed": seed, "steps": steps, "variant": variant}
+    config["settings"] = st.to_dict()
+    return StudyResult("sim1", tuple(records), config, time.perf_counter() - t0)
+
+
+def _sim1_records(seeds: np.ndarray, res: BatchResult) -> list[Sim1Record]:
+    rv, rw = res.rms_v_error, res.rms_omega_error
+    rv1, rw1 = res.rms_v_error_first_1000, res.rms_omega_error_first_1000
+    mv, mw = res.max_abs_v_error, res.max_abs_omega_error
+    settled, status, success = res.weights_settled_step, res.status, res.success
+    return [
+        Sim1Record(
+            seed=int(seeds[i]),
+            status=_status(int(status[i])),
+            success=bool(success[i]),
+            rms_v_error=_num(rv[i]),
+            rms_omega_error=_num(rw[i]),
+            rms_v_error_first_1000=_num(rv1[i]),
+            rms_omega_error_first_1000=_num(rw1[i]),
+            max_abs_v_error=_num(mv[i]),
+            max_abs_omega_error=_num(mw[i]),
+            weights_settled_step=None if settled[i] < 0 else int(settled[i]),
+        )
+        for i in range(seeds.size)
+    ]
+
+
+# --- Simulation 2 on random roads -------------------------------------------------------------
+
+
+def _range(name: str, lo_hi: Sequence[float], lo: float, hi: float, open_lo: bool) -> tuple:
+    if len(lo_hi) != 2:
+        raise ValueError(f"{name} needs two numbers LO,HI; got {len(lo_hi)}")
+    a, b = (_validate.finite(name, float(x)) for x in lo_hi)
+    low_ok = a > lo if open_lo else a >= lo
+    if not (low_ok and a <= b <= hi):
+        bracket = "(" if open_lo else "["
+        raise ValueError(
+            f"{name} = {a:g},{b:g} must satisfy LO <= HI within {bracket}{lo:g}, {hi:g}]"
+        )
+    return a, b
+
+
+def random_road(
+    rng: np.random.Generator, rho_range: tuple[float, float], width_range: tuple[float, float]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Five factors uniform in ``rho_range`` and band edges: e_1 = 0, then widths in range.
+
+    The first edge stays at y = 0, the start line, as in the paper's layout (the robot
+    starts with one wheel in zone 1 and one in zone 2).
+    """
+    values = rng.uniform(rho_range[0], rho_range[1], 5)
+    widths = rng.uniform(width_range[0], width_range[1], 3)
+    edges = np.concatenate([[FIVE_BAND_EDGES[0]], FIVE_BAND_EDGES[0] + np.cumsum(widths)])
+    return values, edges
+
+
+def _controllers(names: Sequence[str], dhp: VelocityControllerSpec | None) -> dict:
+    out: dict[str, VelocityControllerSpec] = {}
+    for name in names:
+        if name not in CONTROLLERS:
+            raise ValueError(f"unknown controller {name!r}; allowed: {', '.join(CONTROLLERS)}")
+        if name == "dhp":
+            if dhp is None:
+                raise ValueError("the dhp controller needs start weights")
+            out[name] = dhp
+        else:
+            out[name] = controller_by_name(name)
+    return out
+
+
+def simulation2_study(
+    runs: int,
+    seed: int = 0,
+    rho_range: Sequence[float] = RHO_RANGE,
+    width_range: Sequence[float] = WIDTH_RANGE,
+    variants: Sequence[str] = VARIANTS,
+    controllers: Sequence[str] = CONTROLLERS,
+    dhp_start: DHPController | None = None,
+    dhp_seed: int = 0,
+    *,
+    threads: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> StudyResult:
+    """Simulation 2 on ``runs`` random five-band roads, every variant x controller.
+
+    DHP starts every road from ``dhp_start``'s weights (default: those Simulation 1 learns
+    from ``dhp_seed``) and learns on while it drives.
+    """
+    runs = _validate.positive_int("runs", runs)
+    rr = _range("rho range", rho_range, 0.0, 1.0, open_lo=True)
+    wr = _range("width range", width_range, 0.0, math.inf, open_lo=True)
+    variants = tuple(variants)
+    for v in variants:
+        PlantConfig(variant=v)
+    if not variants or not controllers:
+        raise ValueError("give at least one variant and one controller")
+    t0 = time.perf_counter()
+    if "dhp" in controllers and dhp_start is None:
+        dhp_start, _ = simulation1(seed=dhp_seed)
+    dspec = (
+        None
+        if dhp_start is None
+        else VelocityControllerSpec("dhp", VC_DHP, dhp_start.settings.packed(), dhp_start.state)
+    )
+    specs = _controllers(controllers, dspec)
+    tcfg = TrackingConfig()
+    # References: each controller x variant on road 1 (all rho = 1).
+    pairs = [(v, c) for v in variants for c in specs]
+    ref_runs = [
+        BatchRun(specs[c], PlantConfig(variant=v, road=road("road1")), "tracking", keep_log=True)
+        for v, c in pairs
+    ]
+    ref_res = run_batch(ref_runs, tcfg, threads=threads)
+    refs = [ref_res.logs[i][:, 1:3] for i in range(len(pairs))]
+    children = np.random.SeedSequence(seed).spawn(runs)
+    records: list[Sim2Record] = []
+    per_road = len(pairs)
+    roads_per_call = max(1, CHUNK * 4 // per_road)
+    for start in range(0, runs, roads_per_call):
+        idx = range(start, min(runs, start + roads_per_call))
+        drawn = [random_road(np.random.default_rng(children[i]), rr, wr) for i in idx]
+        batch = []
+        for i, (vals, edges) in zip(idx, drawn, strict=True):
+            fld = five_band_field(vals.tolist(), edges.tolist(), name=f"random road {i}")
+            for j, (v, c) in enumerate(pairs):
+                batch.append(
+                    BatchRun(specs[c], PlantConfig(variant=v, road=fld), "tracking", reference=j)
+                )
+        res = run_batch(
+            batch,
+            tcfg,
+            refs,
+            threads=threads,
+            chunk=CHUNK,
+            progress=_offset(progress, start, runs, per_road),
+        )
+        k = 0
+        for i, (vals, edges) in zip(idx, drawn, strict=True):
+            for v, c in pairs:
+                records.append(
+                    Sim2Record(
+                        road_index=i,
+                        variant=v,
+                        controller=c,
+                        rho_1=float(vals[0]),
+                        rho_2=float(vals[1]),
+                        rho_3=float(vals[2]),
+                        rho_4=float(vals[3]),
+                        rho_5=float(vals[4]),
+                        edge_1=float(edges[0]),
+                        edge_2=float(edges[1]),
+                        edge_3=float(edges[2]),
+                        edge_4=float(edges[3]),
+                        status=_status(int(res.status[k])),
+                        max_distance=_num(res.max_distance[k]),
+                        max_path_deviation=_num(res.max_path_deviation[k]),
+                        rms_v_error=_num(res.rms_v_error[k]),
+                        rms_omega_error=_num(res.rms_omega_error[k]),
+                        max_abs_torque=_num(res.max_abs_torque[k]),
+                    )  # fmt: skip
+                )
+                k += 1
+    config = {
+        "study": "sim2",
+        "runs": runs,
+        "seed": seed,
+        "rho_range": list(rr),
+        "width_range": list(wr),
+        "variants": list(variants),
+        "controllers": list(specs),
+        "dhp_start": None
+        if dhp_start is None
+        else {"seed": dhp_start.seed, "steps": dhp_start.steps},
+        "max_distance": "time-aligned, to the same controller's trajectory on road 1 (rho = 1)",
+    }
+    return StudyResult("sim2", tuple(records), config, time.perf_counter() - t0)
+
+
+# --- summaries, figures, files ------------------------------------------------------------------
+
+
+def _stats(x: np.ndarray) -> dict[str, Any]:
+    f = x[np.isfinite(x)]
+    if f.size == 0:
+        return {"n": 0, "n_missing": int(x.size)}
+    q = np.percentile(f, [5, 50, 95])
+    return {
+        "n": int(f.size),
+        "n_missing": int(x.size - f.size),
+        "mean": float(f.mean()),
+        "min": float(f.min()),
+        "p5": float(q[0]),
+        "median": float(q[1]),
+        "p95": float(q[2]),
+        "max": float(f.max()),
+    }
+
+
+SIM1_METRICS = ("rms_v_error", "rms_omega_error", "weights_settled_step")
+SIM2_METRICS = ("max_distance", "max_path_deviation", "rms_v_error", "rms_omega_error")
+UNITS = {
+    "rms_v_error": "m/s",
+    "rms_omega_error": "rad/s",
+    "weights_settled_step": "step",
+    "max_distance": "m",
+    "max_path_deviation": "m",
+}
+
+
+def summarize(result: StudyResult) -> dict[str, Any]:
+    """Success / divergence counts and distribution statistics of every metric, per group."""
+    if result.study == "sim1":
+        recs = result.records
+        return {
+            "runs": len(recs),
+            "success_rate": float(np.mean([r.success for r in recs])) if recs else None,
+            "diverged": int(sum(r.status != "ok" for r in recs)),
+            "not_settled": int(sum(r.weights_settled_step is None for r in recs)),
+            "metrics": {m: _stats(result.column(m)) for m in SIM1_METRICS},
+        }
+    groups: dict[str, Any] = {}
+    for v in result.config["variants"]:
+        for c in result.config["controllers"]:
+            group = [r for r in result.records if r.variant == v and r.controller == c]
+            groups[f"{v}/{c}"] = {
+                "runs": len(group),
+                "diverged": int(sum(r.status != "ok" for r in group)),
+                "metrics": {
+                    m: _stats(result.column(m, variant=v, controller=c)) for m in SIM2_METRICS
+                },
+            }
+    return {"roads": result.config["runs"], "groups": groups}
+
+
+def summary_table(result: StudyResult, summary: dict[str, Any] | None = None) -> str:
+    """The summary as a plain-text table for the terminal."""
+    s = summary or summarize(result)
+
+    def row(label: str, st: dict[str, Any]) -> str:
+        if st["n"] == 0:
+            return f"{label:<34} {'n/a':>10}"
+        return (
+            f"{label:<34} {st['median']:>10.4g} {st['p5']:>10.4g} {st['p95']:>10.4g}"
+            f" {st['max']:>10.4g} {st['n_missing']:>6}"
+        )
+
+    head = f"{'metric':<34} {'median':>10} {'p5':>10} {'p95':>10} {'max':>10} {'n/a':>6}"
+    if result.study == "sim1":
+        lines = [
+            f"Simulation 1, {s['runs']} seeds: success {100 * s['success_rate']:.1f} %,"
+            f" diverged {s['diverged']}, weights not settled {s['not_settled']}",
+            head,
+        ]
+        lines += [f"{row(f'{m} [{UNITS[m]}]', st)}" for m, st in s["metrics"].items()]
+        return "\n".join(lines)
+    lines = [f"Simulation 2, {s['roads']} random roads", head]
+    for g, gs in s["groups"].items():
+        lines.append(f"-- {g}: {gs['runs']} runs, diverged {gs['diverged']}")
+        lines += [f"{row(f'  {m} [{UNITS[m]}]', st)}" for m, st in gs["metrics"].items()]
+    return "\n".join(lines)
+
+
+def figures(result: StudyResult, folder: Path) -> list[Path]:
+    """One figure a metric: histogram (Simulation 1) or box plots per controller (Sim 2)."""
+    from antislip import plotting
+
+    paths = []
+    if result.study == "sim1":
+        for m in SIM1_METRICS:
+            fig = plotting.plot_distribution(
+                {"dhp": result.column(m)}, f"{m} [{UNITS[m]}]", kind="hist",
+                title=f"Simulation 1 over {len(result.records)} seeds: {m}",
+            )  # fmt: skip
+            paths.append(save_figure(fig, folder / f"sim1_{m}.png"))
+        return paths
+    for v in result.config["variants"]:
+        for m in SIM2_METRICS:
+            groups = {
+                c: result.column(m, variant=v, controller=c) for c in result.config["controllers"]
+            }
+            fig = plotting.plot_distribution(
+                groups, f"{m} [{UNITS[m]}]",
+                title=f"Simulation 2, {result.config['runs']} random roads, {v} variant: {m}",
+            )  # fmt: skip
+            paths.append(save_figure(fig, folder / f"sim2_{m}_{v}.png"))
+    return paths
+
+
+def run_study(
+    study: str,
+    runs: int,
+    out: str | Path,
+    *,
+    quiet: bool = False,
+    stream: IO[str] | None = None,
+    **options: Any,
+) -> StudyResult:
+    """Run a study, write runs.csv, summary.json and the figures into ``out``; print the table."""
+    if study not in STUDIES:
+        raise ValueError(f"unknown study {study!r}; allowed: {', '.join(STUDIES)}")
+    runs = _validate.positive_int("runs", runs)
+    folder = check_writable_dir(out)
+    bar = ProgressBar(f"montecarlo {study}", enabled=False if quiet else None)
+    try:
+        if study == "sim1":
+            result = simulation1_study(runs, progress=bar, **options)
+        else:
+            result = simulation2_study(runs, progress=bar, **options)
+    finally:
+        bar.close()
+    summary = summarize(result)
+    write_text(folder / "runs.csv", result.to_csv())
+    write_json(
+        folder / "summary.json",
+        {"config": result.config, "seconds": result.seconds, "summary": summary},
+    )
+    figures(result, folder)
+    print(summary_table(result, summary), file=stream or sys.stdout)
+    print(f"{len(result.records)} runs in {result.seconds:.1f} s; wrote {folder}", file=stream)
+    return result
+
+
+__all__ = [
+    "ProgressBar",
+    "Sim1Record",
+    "Sim2Record",
+    "StudyResult",
+    "figures",
+    "random_road",
+    "run_study",
+    "simulation1_study",
+    "simulation2_study",
+    "summarize",
+    "summary_table",
+]
