@@ -36,9 +36,11 @@ sys.path.insert(0, str(HERE.parent / "tests"))
 
 from bench import machine_report  # noqa: E402
 
+from antislip.baselines import fuzzy_rule_base  # noqa: E402
 from antislip.batch import simulation1_batch  # noqa: E402
 from antislip.controller import DHPController  # noqa: E402
 from antislip.dhp import S_COV, S_THETA, S_WA, S_WC, S_WV  # noqa: E402
+from antislip.faults import NO_FAULTS  # noqa: E402
 from antislip.integrate import plant_step  # noqa: E402
 from antislip.learn import N_LOG, STATUS_OK, simulation1_commands, velocity_learning_loop  # noqa: E402
 from antislip.networks import N_WEIGHTS  # noqa: E402
@@ -73,6 +75,9 @@ def learning_loop(steps: int, repeats: int, oracle_steps: int) -> float:
     cmd = simulation1_commands(steps, pc.T)
     dist = np.zeros((steps, 2))
     p = pc.params.packed()
+    faults = NO_FAULTS.packed()
+    noise = np.zeros((steps, 2))
+    rb = fuzzy_rule_base().arrays
 
     def one() -> None:
         ctrl = DHPController(seed=0)
@@ -80,8 +85,8 @@ def learning_loop(steps: int, repeats: int, oracle_steps: int) -> float:
         log = np.empty((steps, N_LOG))
         wlog = np.empty((steps // 10 + 1, 2 * N_WEIGHTS))
         code = velocity_learning_loop(
-            s, cmd, ctrl.state, ctrl._cfg, p, pc.variant_code, pc.road.arrays, pc.T,
-            pc.substeps, dist, True, 0, log, wlog, 10,
+            s, cmd, ctrl.state, ctrl._cfg, p, p, faults, noise, rb, pc.variant_code,
+            pc.road.arrays, pc.T, pc.substeps, dist, True, 0, log, wlog, 10,
         )  # fmt: skip
         assert code == STATUS_OK
 

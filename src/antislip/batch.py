@@ -34,18 +34,18 @@ from numba import njit, prange
 
 from antislip import _validate
 from antislip.baselines import fuzzy_rule_base
+from antislip.closedloop import closed_loop_step, diverged
 from antislip.controller import DHPSettings, initial_state
-from antislip.dhp import N_DIAG, S_WA, S_WV, dhp_step
+from antislip.dhp import N_DIAG, S_WA
+from antislip.faults import NO_FAULTS, Faults
 from antislip.fuzzy import RuleBaseArrays
-from antislip.integrate import anti_slip_factors, plant_step
+from antislip.integrate import anti_slip_factors
 from antislip.learn import (
-    OMEGA_BOUND,
     SETTLE_FROM,
     SETTLE_TOL,
     SETTLE_WINDOW,
     STATUS_OK,
     SUCCESS_RMS,
-    V_BOUND,
     simulation1_commands,
 )
 from antislip.networks import N_WEIGHTS
@@ -54,12 +54,13 @@ from antislip.path import PathParams, reference_at_time
 from antislip.plant import PlantConfig
 from antislip.posture import PostureParams, posture_command, posture_rule_base
 from antislip.tracking import (
+    L_TL,
+    L_TR,
     N_LOG,
     VC_DHP,
     TrackingConfig,
     VelocityControllerSpec,
     _log_row,
-    velocity_command,
 )
 
 TASKS = ("simulation1", "tracking")
@@ -96,21 +97,6 @@ def distance_to_path(x: float, y: float, pa: np.ndarray) -> float:
 
 
 @njit(cache=True)
-def _diverged(s: np.ndarray, code: int, cstate: np.ndarray) -> bool:
-    # The criterion of antislip.learn._finite_bounded; DHP weights only for a DHP state.
-    if not (abs(s[3]) <= V_BOUND and abs(s[4]) <= OMEGA_BOUND):
-        return True
-    for i in range(s.shape[0]):
-        if not np.isfinite(s[i]):
-            return True
-    if code == VC_DHP:
-        for i in range(S_WA, S_WV + N_WEIGHTS):
-            if not np.isfinite(cstate[i]):
-                return True
-    return False
-
-
-@njit(cache=True)
 def _window_range(ring: np.ndarray, count: int) -> float:
     """Largest (max - min) over the weights of the first ``count`` rows of ``ring``."""
     worst = 0.0
@@ -140,6 +126,8 @@ def run_one(
     pp: np.ndarray,
     prb: RuleBaseArrays,
     ref: np.ndarray,
+    p_lost: np.ndarray,
+    faults: np.ndarray,
     log: np.ndarray,
     out: np.ndarray,
 ) -> None:
@@ -178,10 +166,17 @@ def run_one(
             ey = 0.0
         else:
             vd, wd, ex, ey = posture_command(x, y, s[2], k * T, pa, pp, prb)
-        if code == VC_DHP:
-            tl, tr = dhp_step(cstate, cparams, v, w, vd, wd, True, diag)
-        else:
-            tl, tr = velocity_command(code, v, w, vd, wd, cstate, cparams, vrb)
+        if keep:
+            rl, rr, _, _ = anti_slip_factors(x, y, s[2], v, w, p, field_arrays)
+            if task == TASK_SIM1:
+                xr, yr = 0.0, 0.0
+            else:
+                xr, yr, _, _, _ = reference_at_time(k * T, pa)
+            _log_row(log, k, k * T, s, vd, wd, 0.0, 0.0, rl, rr, xr, yr, ex, ey)
+        tl, tr = closed_loop_step(
+            s, k * T, vd, wd, code, cstate, cparams, vrb, True, diag, 0.0, 0.0, faults, p,
+            p_lost, 0.0, 0.0, variant, field_arrays, T, substeps,
+        )  # fmt: skip
         ev = v - vd
         ew = w - wd
         if task == TASK_SIM1:
@@ -213,14 +208,9 @@ def run_one(
         out[S_Y_END] = y
         out[S_STEPS] = k + 1
         if keep:
-            rl, rr, _, _ = anti_slip_factors(x, y, s[2], v, w, p, field_arrays)
-            if task == TASK_SIM1:
-                xr, yr = 0.0, 0.0
-            else:
-                xr, yr, _, _, _ = reference_at_time(k * T, pa)
-            _log_row(log, k, k * T, s, vd, wd, tl, tr, rl, rr, xr, yr, ex, ey)
-        plant_step(s, tl, tr, 0.0, 0.0, p, variant, field_arrays, T, substeps)
-        if _diverged(s, code, cstate):
+            log[k, L_TL] = tl
+            log[k, L_TR] = tr
+        if diverged(s, code, cstate):
             out[S_STATUS] = k
             break
     if settle:
@@ -248,6 +238,8 @@ def batch_kernel(
     pp: np.ndarray,
     prb: RuleBaseArrays,
     refs: np.ndarray,
+    vparams_lost: np.ndarray,
+    faults: np.ndarray,
     logs: np.ndarray,
     out: np.ndarray,
 ) -> None:
@@ -265,7 +257,8 @@ def batch_kernel(
         run_one(
             ispec[i], T[i], states[i], cstates[i], cparams[i], vrb, vparams[i], fields[i],
             commands[ispec[i, I_CMD]], pa, pp, prb, refs[r, :m] if r >= 0 else no_ref,
-            logs[g, : ispec[i, I_STEPS]] if g >= 0 else no_log, out[i],
+            vparams_lost[i], faults[i], logs[g, : ispec[i, I_STEPS]] if g >= 0 else no_log,
+            out[i],
         )  # fmt: skip
 
 
@@ -302,6 +295,9 @@ class BatchRun:
         ``n_steps`` for tracking.
     keep_log : bool
         Keep the full log of this run.
+    faults : Faults
+        Actuator faults and grip loss (:mod:`antislip.faults`); measurement noise is not
+        available in batches (its draws would make memory grow with the steps).
     reference : int
         Index into ``run_batch``'s ``references``: the (x, y) trajectory the tracking
         distance is measured against; -1 for none.
@@ -313,6 +309,7 @@ class BatchRun:
     steps: int | None = None
     keep_log: bool = False
     reference: int = -1
+    faults: Faults = NO_FAULTS
 
     def __post_init__(self) -> None:
         if self.task not in TASKS:
@@ -321,6 +318,8 @@ class BatchRun:
             _validate.positive_int("steps", self.steps)
         if self.plant.disturbance != (0.0, 0.0):
             raise ValueError("batch runs take no disturbance; run them one by one instead")
+        if self.faults.noise_v > 0.0 or self.faults.noise_omega > 0.0:
+            raise ValueError("batch runs take no measurement noise; run them one by one instead")
         if int(self.reference) < -1:
             raise ValueError(f"reference = {self.reference} must be -1 (none) or an index")
 
@@ -489,6 +488,8 @@ def _run_chunk(
         pp,
         prb,
         refs,
+        np.stack([r.faults.plant_params_after_loss(r.plant.params.packed()) for r in runs]),
+        np.stack([r.faults.packed() for r in runs]),
         logs,
         out,
     )

@@ -1,7 +1,8 @@
 """Simulation 1 of Section 4.1: the adaptive critic learning velocity control from scratch.
 
 The closed loop (plant step + the eight steps of learning) is one compiled kernel,
-:func:`velocity_learning_loop`, driven by a sequence of velocity commands.
+:func:`velocity_learning_loop`, driven by a sequence of velocity commands; each of its
+instants is one :func:`antislip.closedloop.closed_loop_step`, faults included.
 """
 
 from __future__ import annotations
@@ -15,9 +16,19 @@ import numpy as np
 from numba import njit
 
 from antislip import _validate
+from antislip.baselines import fuzzy_rule_base
+from antislip.closedloop import (
+    OMEGA_BOUND,
+    STATUS_OK,
+    V_BOUND,
+    VC_DHP,
+    closed_loop_step,
+    diverged,
+)
 from antislip.controller import DHPController, DHPSettings
-from antislip.dhp import N_DIAG, S_WA, S_WV, dhp_step
-from antislip.integrate import plant_step
+from antislip.dhp import N_DIAG, S_WA, S_WV
+from antislip.faults import NO_FAULTS, Faults
+from antislip.fuzzy import RuleBaseArrays
 from antislip.io import write_json, write_npz
 from antislip.networks import N_WEIGHTS
 from antislip.plant import PlantConfig
@@ -27,10 +38,7 @@ L_T, L_V, L_W, L_VD, L_WD, L_TL, L_TR, L_U = range(8)
 N_LOG = 8
 LOG_NAMES = ("time", "v", "omega", "v_d", "omega_d", "tau_l", "tau_r", "utility")
 
-STATUS_OK = -1
-#: A run is called diverged when a state or weight is non-finite or |v|, |omega| exceed these.
-V_BOUND = 50.0
-OMEGA_BOUND = 50.0
+__all__ = ["OMEGA_BOUND", "STATUS_OK", "V_BOUND"]  # re-exported: the divergence criterion
 
 #: Success criterion of Simulation 1 (issue 3): both RMS errors after step 3000 at most this.
 SUCCESS_RMS = 0.02
@@ -52,25 +60,16 @@ def simulation1_commands(n: int, T: float = 0.01, k0: int = 0) -> np.ndarray:
 
 
 @njit(cache=True)
-def _finite_bounded(s: np.ndarray, st: np.ndarray) -> bool:
-    if not (abs(s[3]) <= V_BOUND and abs(s[4]) <= OMEGA_BOUND):
-        return False
-    for i in range(s.shape[0]):
-        if not np.isfinite(s[i]):
-            return False
-    for i in range(S_WA, S_WV + N_WEIGHTS):
-        if not np.isfinite(st[i]):
-            return False
-    return True
-
-
-@njit(cache=True)
 def velocity_learning_loop(
     s: np.ndarray,
     commands: np.ndarray,
     st: np.ndarray,
     cfg: np.ndarray,
     p: np.ndarray,
+    p_lost: np.ndarray,
+    faults: np.ndarray,
+    noise: np.ndarray,
+    rb: RuleBaseArrays,
     variant: int,
     field_arrays: Any,
     T: float,
@@ -85,35 +84,37 @@ def velocity_learning_loop(
     """Run the closed loop for ``len(commands)`` steps; returns STATUS_OK or the diverged step.
 
     ``s`` (plant) and ``st`` (controller) are advanced in place. Row k of ``log`` holds the
-    measured R(k), the command, u(k) and U(k) of step ``k0 + k``; every ``decimation``-th
-    step (counted from 0 in absolute steps) the action and verification weights go to
-    ``wlog``. On divergence the rows up to the failing step are kept.
+    true R(k), the command, the torques the plant received over step ``k0 + k`` and U(k)
+    as the controller saw it; every ``decimation``-th step (counted from 0 in absolute
+    steps) the action and verification weights go to ``wlog``. ``p_lost``, ``faults`` and
+    ``noise`` are the fault injection of :mod:`antislip.faults` (``rb`` is unused by the
+    adaptive critic but part of the shared step's signature). On divergence the rows up to
+    the failing step are kept.
     """
     diag = np.zeros(N_DIAG)
     n = commands.shape[0]
     for k in range(n):
-        v = s[3]
-        w = s[4]
+        kk = k0 + k
+        t = kk * T
         vd = commands[k, 0]
         wd = commands[k, 1]
-        tl, tr = dhp_step(st, cfg, v, w, vd, wd, learn, diag)
-        log[k, L_T] = (k0 + k) * T
-        log[k, L_V] = v
-        log[k, L_W] = w
+        log[k, L_T] = t
+        log[k, L_V] = s[3]
+        log[k, L_W] = s[4]
         log[k, L_VD] = vd
         log[k, L_WD] = wd
+        tl, tr = closed_loop_step(
+            s, t, vd, wd, VC_DHP, st, cfg, rb, learn, diag, noise[k, 0], noise[k, 1], faults,
+            p, p_lost, disturbance[k, 0], disturbance[k, 1], variant, field_arrays, T, substeps,
+        )  # fmt: skip
         log[k, L_TL] = tl
         log[k, L_TR] = tr
         log[k, L_U] = diag[0]
-        kk = k0 + k
         if kk % decimation == 0:
             row = kk // decimation - (k0 + decimation - 1) // decimation
             if 0 <= row < wlog.shape[0]:
                 wlog[row, : 2 * N_WEIGHTS] = st[S_WA : S_WV + N_WEIGHTS]
-        plant_step(
-            s, tl, tr, disturbance[k, 0], disturbance[k, 1], p, variant, field_arrays, T, substeps
-        )
-        if not _finite_bounded(s, st):
+        if diverged(s, VC_DHP, st):
             return kk
     return STATUS_OK
 
@@ -248,11 +249,13 @@ def run_learning(
     learn: bool = True,
     k0: int = 0,
     decimation: int = 10,
+    faults: Faults = NO_FAULTS,
 ) -> LearningRun:
     """Drive ``controller`` in closed loop with velocity ``commands`` (N x 2) from step ``k0``.
 
     The controller's state is advanced in place, so a run can be continued by another call
-    with the returned ``final_plant_state`` and ``k0 + N``.
+    with the returned ``final_plant_state`` and ``k0 + N`` (fault noise continues too).
+    ``faults`` injects sensor, actuator and grip faults (:mod:`antislip.faults`).
     """
     cfg_plant = plant or PlantConfig(params=controller.params, T=controller.T)
     cmd = _validate.finite_array("commands", commands, (2,))
@@ -271,8 +274,10 @@ def run_learning(
     wlog = np.full((max(0, last - first + 1), 2 * N_WEIGHTS), np.nan)
     dist = cfg_plant.disturbance_sequence(k0 + n)[k0:]
     pc = cfg_plant
+    p = pc.params.packed()
     code = velocity_learning_loop(
-        s, cmd, controller.state, controller._cfg, pc.params.packed(), pc.variant_code,
+        s, cmd, controller.state, controller._cfg, p, faults.plant_params_after_loss(p),
+        faults.packed(), faults.noise(n, k0), fuzzy_rule_base().arrays, pc.variant_code,
         pc.road.arrays, pc.T, pc.substeps, dist, learn, k0, log, wlog, decimation,
     )  # fmt: skip
     if code == STATUS_OK:
@@ -298,6 +303,7 @@ def run_learning(
             "T": cfg_plant.T,
             "substeps": cfg_plant.substeps,
             "variant": cfg_plant.variant,
+            "faults": faults.to_dict(),
             "road": cfg_plant.road.to_dict(),
             "seed": controller.seed,
             "k0": k0,

@@ -1,23 +1,15 @@
 """Closed-loop trajectory tracking: path -> posture controller -> velocity controller -> plant.
 
 One compiled kernel, :func:`run_tracking`, runs the cascade of Section 4 for N sampling
-intervals and logs into a preallocated array (columns ``L_*``). The velocity controller is
-picked by an integer code in :func:`velocity_command`, the only place that knows the
-controllers:
-
-* ``VC_DHP = 0``: :func:`antislip.dhp.dhp_step`, the adaptive critic (Section 3), learning
-  on while it drives;
-* ``VC_FUZZY = 1``: :func:`antislip.baselines.fuzzy_velocity_control`;
-* ``VC_PI = 2``: :func:`antislip.baselines.pi_velocity_control`.
-
-Every velocity controller has the signature ``(v, omega, v_d, omega_d, state, params, rb)
--> (tau_l, tau_r)`` with ``state`` a float64 array it may change in place (integrators,
-network weights, ...), ``params`` a float64 array and ``rb`` the packed fuzzy rule base
-(unused by controllers that are not fuzzy).
+intervals and logs into a preallocated array (columns ``L_*``). Each instant is one
+:func:`antislip.closedloop.closed_loop_step` (controller dispatch by code: 0 DHP, learning on
+while it drives; 1 fuzzy; 2 PI; then the actuator faults and the plant).
 
 Timing: at t_k = k T the posture controller reads the posture and the velocity controller
-the velocities of state k; the torques are held over [t_k, t_k + T) (zero-order hold) and
-the log row k holds state k, the commands and torques computed at t_k, and rho at state k.
+the (measured) velocities of state k; the torques are held over [t_k, t_k + T) (zero-order
+hold) and the log row k holds state k, the commands, the torques the plant received and rho
+at state k. A run whose state blows up stops there (status "diverged at step k") and keeps
+the rows up to that step.
 """
 
 from __future__ import annotations
@@ -34,20 +26,25 @@ from antislip.baselines import (
     PIParams,
     fuzzy_initial_state,
     fuzzy_rule_base,
-    fuzzy_velocity_control,
     pi_initial_state,
-    pi_velocity_control,
 )
-from antislip.dhp import dhp_step
+from antislip.closedloop import (
+    CONTROLLER_CODES,
+    STATUS_OK,
+    VC_DHP,
+    VC_FUZZY,
+    VC_PI,
+    closed_loop_step,
+    diverged,
+    velocity_command,
+)
+from antislip.faults import NO_FAULTS, Faults
 from antislip.fuzzy import RuleBaseArrays
-from antislip.integrate import N_STATE, anti_slip_factors, plant_step
+from antislip.integrate import N_STATE, anti_slip_factors
 from antislip.path import PathParams, path_point, reference_at_time
 from antislip.plant import PlantConfig
 from antislip.posture import PostureParams, posture_command, posture_rule_base
 from antislip.roads import FieldArrays
-
-VC_DHP, VC_FUZZY, VC_PI = 0, 1, 2
-CONTROLLER_CODES: dict[str, int] = {"dhp": VC_DHP, "fuzzy": VC_FUZZY, "pi": VC_PI}
 
 LOG_COLUMNS = (
     "time", "x", "y", "theta", "v", "omega", "v_d", "omega_d",
@@ -58,28 +55,6 @@ LOG_COLUMNS = (
     L_TL, L_TR, L_RL, L_RR, L_XREF, L_YREF, L_EX, L_EY,
 ) = range(len(LOG_COLUMNS))  # fmt: skip
 N_LOG = len(LOG_COLUMNS)
-
-
-@njit(cache=True)
-def velocity_command(
-    code: int,
-    v: float,
-    omega: float,
-    v_d: float,
-    omega_d: float,
-    state: np.ndarray,
-    params: np.ndarray,
-    rb: RuleBaseArrays,
-) -> tuple[float, float]:
-    """Dispatch to the velocity controller ``code``: (tau_l, tau_r) [N m]."""
-    if code == VC_FUZZY:
-        return fuzzy_velocity_control(v, omega, v_d, omega_d, state, params, rb)
-    if code == VC_PI:
-        return pi_velocity_control(v, omega, v_d, omega_d, state, params)
-    if code == VC_DHP:
-        # The adaptive critic keeps learning while it drives (Simulation 2).
-        return dhp_step(state, params, v, omega, v_d, omega_d, True, np.zeros(0))
-    raise ValueError("unknown velocity controller code")
 
 
 @njit(cache=True)
@@ -116,26 +91,39 @@ def run_tracking(
     pp: np.ndarray,
     prb: RuleBaseArrays,
     p: np.ndarray,
+    p_lost: np.ndarray,
+    faults: np.ndarray,
+    noise: np.ndarray,
     variant: int,
     field: FieldArrays,
     disturbance: np.ndarray,
     T: float,
     substeps: int,
     log: np.ndarray,
-) -> None:
+) -> int:
     """Track the path for ``log.shape[0]`` sampling intervals; ``s`` and ``cstate`` in place.
 
     ``pa``: packed path; ``pp``, ``prb``: posture parameters and rule base; ``p``,
-    ``variant``, ``field``: the plant; ``disturbance[k] = (h_v, h_omega)`` held over step k.
+    ``variant``, ``field``: the plant (``p_lost`` after a grip loss); ``faults``, ``noise``:
+    :mod:`antislip.faults`; ``disturbance[k] = (h_v, h_omega)`` held over step k. Returns
+    STATUS_OK or the step at which the run diverged.
     """
+    diag = np.zeros(0)
     for k in range(log.shape[0]):
         t = k * T
         vd, wd, ex, ey = posture_command(s[0], s[1], s[2], t, pa, pp, prb)
-        tl, tr = velocity_command(code, s[3], s[4], vd, wd, cstate, cparams, vrb)
         rl, rr, _, _ = anti_slip_factors(s[0], s[1], s[2], s[3], s[4], p, field)
         xr, yr, _, _, _ = reference_at_time(t, pa)
-        _log_row(log, k, t, s, vd, wd, tl, tr, rl, rr, xr, yr, ex, ey)
-        plant_step(s, tl, tr, disturbance[k, 0], disturbance[k, 1], p, variant, field, T, substeps)
+        _log_row(log, k, t, s, vd, wd, 0.0, 0.0, rl, rr, xr, yr, ex, ey)
+        tl, tr = closed_loop_step(
+            s, t, vd, wd, code, cstate, cparams, vrb, True, diag, noise[k, 0], noise[k, 1],
+            faults, p, p_lost, disturbance[k, 0], disturbance[k, 1], variant, field, T, substeps,
+        )  # fmt: skip
+        log[k, L_TL] = tl
+        log[k, L_TR] = tr
+        if diverged(s, code, cstate):
+            return k
+    return STATUS_OK
 
 
 @njit(cache=True)
@@ -147,25 +135,35 @@ def run_velocity_loop(
     vrb: RuleBaseArrays,
     commands: np.ndarray,
     p: np.ndarray,
+    faults: np.ndarray,
     variant: int,
     field: FieldArrays,
     disturbance: np.ndarray,
     T: float,
     substeps: int,
     log: np.ndarray,
-) -> None:
+) -> int:
     """Velocity loop alone: follow ``commands[k] = (v_d, omega_d)`` (no posture controller).
 
-    ``disturbance[k] = (h_v, h_omega)`` is held over step k. Logs like :func:`run_tracking`;
-    the reference and error columns are zero.
+    ``disturbance[k] = (h_v, h_omega)`` is held over step k; ``faults`` acts on the
+    actuators only. Logs like :func:`run_tracking` (the reference and error columns are
+    zero) and returns its status.
     """
+    diag = np.zeros(0)
     for k in range(log.shape[0]):
         vd = commands[k, 0]
         wd = commands[k, 1]
-        tl, tr = velocity_command(code, s[3], s[4], vd, wd, cstate, cparams, vrb)
         rl, rr, _, _ = anti_slip_factors(s[0], s[1], s[2], s[3], s[4], p, field)
-        _log_row(log, k, k * T, s, vd, wd, tl, tr, rl, rr, 0.0, 0.0, 0.0, 0.0)
-        plant_step(s, tl, tr, disturbance[k, 0], disturbance[k, 1], p, variant, field, T, substeps)
+        _log_row(log, k, k * T, s, vd, wd, 0.0, 0.0, rl, rr, 0.0, 0.0, 0.0, 0.0)
+        tl, tr = closed_loop_step(
+            s, k * T, vd, wd, code, cstate, cparams, vrb, True, diag, 0.0, 0.0, faults,
+            p, p, disturbance[k, 0], disturbance[k, 1], variant, field, T, substeps,
+        )  # fmt: skip
+        log[k, L_TL] = tl
+        log[k, L_TR] = tr
+        if diverged(s, code, cstate):
+            return k
+    return STATUS_OK
 
 
 # --- Python layer ------------------------------------------------------------------------
@@ -236,6 +234,7 @@ class TrackingResult:
     log: np.ndarray = field(repr=False)
     final_state: np.ndarray = field(repr=False)
     config: dict[str, object] = field(repr=False)
+    status: str = "ok"
 
     def __getattr__(self, name: str) -> np.ndarray:
         # Series by column name: result.x, result.tau_l, ...
@@ -299,12 +298,15 @@ class TrackingConfig:
         The fuzzy posture controller.
     extra_time : float
         Time simulated after the reference has stopped [s].
+    faults : Faults
+        Sensor, actuator and grip faults injected into the loop (none by default).
     """
 
     plant: PlantConfig = field(default_factory=PlantConfig)
     path: PathParams = field(default_factory=PathParams)
     posture: PostureParams = field(default_factory=PostureParams)
     extra_time: float = 2.0
+    faults: Faults = NO_FAULTS
 
     def __post_init__(self) -> None:
         object.__setattr__(
@@ -328,11 +330,17 @@ def track(
     s = np.zeros(N_STATE)
     cstate = spec.state0.copy()
     log = np.zeros((n, N_LOG))
-    run_tracking(
+    p = pc.params.packed()
+    fl = cfg.faults
+    code = run_tracking(
         s, spec.code, cstate, spec.params, fuzzy_rule_base().arrays, cfg.path.packed(),
-        cfg.posture.packed(), posture_rule_base().arrays, pc.params.packed(), pc.variant_code,
-        pc.road.arrays, pc.disturbance_sequence(n), pc.T, pc.substeps, log,
+        cfg.posture.packed(), posture_rule_base().arrays, p, fl.plant_params_after_loss(p),
+        fl.packed(), fl.noise(n), pc.variant_code, pc.road.arrays, pc.disturbance_sequence(n),
+        pc.T, pc.substeps, log,
     )  # fmt: skip
+    status = "ok" if code == STATUS_OK else f"diverged at step {code}"
+    if code != STATUS_OK:
+        log = log[: code + 1]
     conf: dict[str, object] = {
         "path": cfg.path.to_dict(),
         "posture": dict(zip(
@@ -346,8 +354,9 @@ def track(
         "substeps": pc.substeps,
         "disturbance": list(pc.disturbance),
         "seed": pc.seed,
+        "faults": cfg.faults.to_dict(),
     }  # fmt: skip
-    return TrackingResult(spec.name, pc.road.name, pc.variant, log, s, conf)
+    return TrackingResult(spec.name, pc.road.name, pc.variant, log, s, conf, status)
 
 
 def velocity_response(
@@ -374,11 +383,12 @@ def velocity_response(
         raise ValueError(f"disturbance has shape {dist.shape}; expected ({n}, 2)")
     log = np.zeros((n, N_LOG))
     s = np.zeros(N_STATE)
-    run_velocity_loop(
+    code = run_velocity_loop(
         s, spec.code, spec.state0.copy(), spec.params, fuzzy_rule_base().arrays, cmd,
-        pc.params.packed(), pc.variant_code, pc.road.arrays, dist, pc.T, pc.substeps, log,
+        pc.params.packed(), NO_FAULTS.packed(), pc.variant_code, pc.road.arrays, dist, pc.T,
+        pc.substeps, log,
     )  # fmt: skip
-    return log
+    return log if code == STATUS_OK else log[: code + 1]
 
 
 __all__ = [

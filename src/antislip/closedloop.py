@@ -1,0 +1,119 @@
+"""One sampling instant of any closed loop: controller dispatch, faults, plant step.
+
+Every compiled loop of the package (Simulation 1 in :mod:`antislip.learn`, path tracking and
+the velocity loop in :mod:`antislip.tracking`, the batches of :mod:`antislip.batch`) calls
+:func:`closed_loop_step`, so a controller, a fault or a divergence test is written once.
+
+Velocity controllers are picked by an integer code in :func:`velocity_command`:
+
+* ``VC_DHP = 0``: :func:`antislip.dhp.dhp_step`, the adaptive critic (Section 3);
+* ``VC_FUZZY = 1``: :func:`antislip.baselines.fuzzy_velocity_control`;
+* ``VC_PI = 2``: :func:`antislip.baselines.pi_velocity_control`.
+
+Each has the signature ``(v, omega, v_d, omega_d, state, params, ...) -> (tau_l, tau_r)``
+with ``state`` a float64 array it may change in place (integrators, network weights).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from antislip.baselines import fuzzy_velocity_control, pi_velocity_control
+from antislip.dhp import S_WA, S_WV, dhp_step
+from antislip.faults import F_LOSS_TIME, actuate
+from antislip.fuzzy import RuleBaseArrays
+from antislip.integrate import plant_step
+from antislip.networks import N_WEIGHTS
+from antislip.roads import FieldArrays
+
+VC_DHP, VC_FUZZY, VC_PI = 0, 1, 2
+CONTROLLER_CODES: dict[str, int] = {"dhp": VC_DHP, "fuzzy": VC_FUZZY, "pi": VC_PI}
+
+#: A run is called diverged when a state or DHP weight is non-finite or |v|, |omega|
+#: exceed these (a 120 kg robot at 50 m/s has left any physical regime).
+V_BOUND = 50.0
+OMEGA_BOUND = 50.0
+STATUS_OK = -1
+
+
+@njit(cache=True)
+def velocity_command(
+    code: int,
+    v: float,
+    omega: float,
+    v_d: float,
+    omega_d: float,
+    state: np.ndarray,
+    params: np.ndarray,
+    rb: RuleBaseArrays,
+    learn: bool,
+    diag: np.ndarray,
+) -> tuple[float, float]:
+    """Dispatch to the velocity controller ``code``: commanded (tau_l, tau_r) [N m].
+
+    ``learn`` and ``diag`` matter only for the adaptive critic (learning on or off, and the
+    buffer it writes U(t), e(t), lambda(t) into when it has at least 4 entries).
+    """
+    if code == VC_DHP:
+        return dhp_step(state, params, v, omega, v_d, omega_d, learn, diag)
+    if code == VC_FUZZY:
+        return fuzzy_velocity_control(v, omega, v_d, omega_d, state, params, rb)
+    if code == VC_PI:
+        return pi_velocity_control(v, omega, v_d, omega_d, state, params)
+    raise ValueError("unknown velocity controller code")
+
+
+@njit(cache=True)
+def closed_loop_step(
+    s: np.ndarray,
+    t: float,
+    v_d: float,
+    omega_d: float,
+    code: int,
+    cstate: np.ndarray,
+    cparams: np.ndarray,
+    rb: RuleBaseArrays,
+    learn: bool,
+    diag: np.ndarray,
+    noise_v: float,
+    noise_omega: float,
+    faults: np.ndarray,
+    p: np.ndarray,
+    p_lost: np.ndarray,
+    h_v: float,
+    h_omega: float,
+    variant: int,
+    field: FieldArrays,
+    T: float,
+    substeps: int,
+) -> tuple[float, float]:
+    """One sampling instant at time ``t``: measure, control, actuate, advance ``s`` by T.
+
+    The controller sees the measured (v + noise_v, omega + noise_omega); the torques it
+    commands pass the actuator faults (:func:`antislip.faults.actuate`); the plant runs
+    with ``p_lost`` (one grip cap lowered) from the fault's grip-loss time on, with ``p``
+    before. Returns the torques the plant received (held over [t, t + T)).
+    """
+    tl_cmd, tr_cmd = velocity_command(
+        code, s[3] + noise_v, s[4] + noise_omega, v_d, omega_d, cstate, cparams, rb, learn, diag
+    )
+    tl, tr = actuate(tl_cmd, tr_cmd, faults)
+    pk = p_lost if t >= faults[F_LOSS_TIME] else p
+    plant_step(s, tl, tr, h_v, h_omega, pk, variant, field, T, substeps)
+    return tl, tr
+
+
+@njit(cache=True)
+def diverged(s: np.ndarray, code: int, cstate: np.ndarray) -> bool:
+    """Whether the plant state (or, for the adaptive critic, its weights) has blown up."""
+    if not (abs(s[3]) <= V_BOUND and abs(s[4]) <= OMEGA_BOUND):
+        return True
+    for i in range(s.shape[0]):
+        if not np.isfinite(s[i]):
+            return True
+    if code == VC_DHP:
+        for i in range(S_WA, S_WV + N_WEIGHTS):
+            if not np.isfinite(cstate[i]):
+                return True
+    return False
