@@ -65,3 +65,104 @@ def test_bad_faults_are_named(kwargs: dict, needle: str) -> None:
     with pytest.raises(ValueError, match=None) as info:
         Faults(**kwargs)
     assert needle in str(info.value)
+
+
+# -- faults inside the closed loops ------------------------------------------------------------
+from antislip.controller import DHPController, DHPSettings  # noqa: E402
+from antislip.learn import run_learning, simulation1_commands  # noqa: E402
+from antislip.plant import PlantConfig  # noqa: E402
+from antislip.roads import road  # noqa: E402
+from antislip.tracking import (  # noqa: E402
+    VC_DHP,
+    TrackingConfig,
+    VelocityControllerSpec,
+    track,
+)
+
+
+def test_no_faults_leave_a_tracking_run_as_it_was() -> None:
+    a = track("pi", TrackingConfig(extra_time=0.0))
+    b = track("pi", TrackingConfig(extra_time=0.0, faults=Faults()))
+    assert np.array_equal(a.log, b.log) and a.status == b.status == "ok"
+
+
+def test_grip_loss_sets_one_wheel_to_the_low_factor_from_its_time_on() -> None:
+    f = Faults(grip_loss_wheel="left", grip_loss_time=5.0, grip_loss_rho=0.2)
+    res = track("fuzzy", TrackingConfig(plant=PlantConfig(road=road("road1")), faults=f))
+    before = res.time < 5.0 - 1e-9
+    assert np.all(res.rho_l[before] == 1.0) and np.all(res.rho_l[~before] == 0.2)
+    assert np.all(res.rho_r == 1.0)
+    clean = track("fuzzy", TrackingConfig(plant=PlantConfig(road=road("road1"))))
+    assert np.array_equal(res.x[before], clean.x[before])
+    assert not np.array_equal(res.x[~before], clean.x[~before])
+
+
+def test_saturation_and_weak_actuator_reach_the_plant() -> None:
+    sat = track("pi", TrackingConfig(extra_time=0.0, faults=Faults(torque_saturation=1.5)))
+    assert np.max(np.abs(np.concatenate([sat.tau_l, sat.tau_r]))) <= 1.5
+    clean = track("pi", TrackingConfig(extra_time=0.0))
+    assert np.max(np.abs(clean.tau_l)) > 1.5  # the limit did bind
+    weak = track("pi", TrackingConfig(faults=Faults(weak_wheel="right", weak_factor=0.5)))
+    assert weak.status == "ok"
+    # The integrator compensates: the commanded right torque doubles, so the delivered one
+    # is close to the healthy run's.
+    assert not np.array_equal(weak.tau_r, clean.tau_r[: weak.tau_r.size])
+
+
+def test_noise_is_seen_by_the_controller_only_and_is_seeded() -> None:
+    f = Faults(noise_v=0.02, noise_omega=0.02, noise_seed=3)
+    a = track("fuzzy", TrackingConfig(extra_time=0.0, faults=f))
+    b = track("fuzzy", TrackingConfig(extra_time=0.0, faults=f))
+    c = track("fuzzy", TrackingConfig(extra_time=0.0))
+    assert np.array_equal(a.log, b.log)
+    assert not np.array_equal(a.tau_l, c.tau_l)
+
+
+def test_closed_loop_step_measures_with_noise_and_steps_the_true_state() -> None:
+    from antislip.baselines import pi_initial_state
+    from antislip.closedloop import VC_PI, closed_loop_step, velocity_command
+    from antislip.fuzzy import RuleBase  # noqa: F401  (rule base arrays below)
+    from antislip.integrate import plant_step
+    from antislip.tracking import fuzzy_rule_base, pi_controller
+
+    spec = pi_controller()
+    rb = fuzzy_rule_base().arrays
+    p = VehicleParams().packed()
+    fld = road("road1").arrays
+    fp = Faults().packed()
+    s = np.array([0.0, 0.0, 0.0, 0.4, 0.1])
+    st = pi_initial_state()
+    tl, tr = closed_loop_step(
+        s, 0.0, 1.0, 0.0, VC_PI, st, spec.params, rb, True, np.zeros(0), 0.05, -0.02, fp,
+        p, p, 0.0, 0.0, 0, fld, 0.01, 2,
+    )  # fmt: skip
+    ref_st = pi_initial_state()
+    etl, etr = velocity_command(
+        VC_PI, 0.45, 0.08, 1.0, 0.0, ref_st, spec.params, rb, True, np.zeros(0)
+    )
+    assert (tl, tr) == (etl, etr)
+    s_ref = np.array([0.0, 0.0, 0.0, 0.4, 0.1])
+    plant_step(s_ref, etl, etr, 0.0, 0.0, p, 0, fld, 0.01, 2)
+    assert np.array_equal(s, s_ref)  # the plant moved from the true state, not the measured
+
+
+def test_a_diverging_tracking_run_stops_and_keeps_its_rows() -> None:
+    ctrl = DHPController(DHPSettings(eta=1e3), seed=1)
+    spec = VelocityControllerSpec("dhp", VC_DHP, ctrl.settings.packed(), ctrl.state.copy())
+    res = track(spec, TrackingConfig())
+    assert res.status.startswith("diverged at step ")
+    k = int(res.status.rsplit(" ", 1)[1])
+    assert res.log.shape[0] == k + 1
+    assert np.all(np.isfinite(res.log[:k]))
+
+
+def test_learning_split_with_noise_equals_the_unsplit_run(tmp_path: object) -> None:
+    f = Faults(noise_v=0.01, noise_omega=0.01, noise_seed=8, weak_wheel="left", weak_factor=0.7)
+    cmd = simulation1_commands(1200)
+    whole = DHPController(seed=2)
+    r = run_learning(whole, cmd, faults=f)
+    half = DHPController(seed=2)
+    r1 = run_learning(half, cmd[:500], faults=f)
+    r2 = run_learning(half, cmd[500:], state0=r1.final_plant_state, k0=500, faults=f)
+    assert np.array_equal(np.concatenate([r1.series["v"], r2.series["v"]]), r.series["v"])
+    assert np.array_equal(half.state, whole.state)

@@ -34,7 +34,7 @@ from numba import njit, prange
 
 from antislip import _validate
 from antislip.baselines import fuzzy_rule_base
-from antislip.closedloop import closed_loop_step, diverged
+from antislip.closedloop import closed_loop_step, diverged, plant_params_at
 from antislip.controller import DHPSettings, initial_state
 from antislip.dhp import N_DIAG, S_WA
 from antislip.faults import NO_FAULTS, Faults
@@ -167,7 +167,8 @@ def run_one(
         else:
             vd, wd, ex, ey = posture_command(x, y, s[2], k * T, pa, pp, prb)
         if keep:
-            rl, rr, _, _ = anti_slip_factors(x, y, s[2], v, w, p, field_arrays)
+            pk = plant_params_at(k * T, faults, p, p_lost)
+            rl, rr, _, _ = anti_slip_factors(x, y, s[2], v, w, pk, field_arrays)
             if task == TASK_SIM1:
                 xr, yr = 0.0, 0.0
             else:

@@ -99,9 +99,16 @@ def closed_loop_step(
         code, s[3] + noise_v, s[4] + noise_omega, v_d, omega_d, cstate, cparams, rb, learn, diag
     )
     tl, tr = actuate(tl_cmd, tr_cmd, faults)
-    pk = p_lost if t >= faults[F_LOSS_TIME] else p
-    plant_step(s, tl, tr, h_v, h_omega, pk, variant, field, T, substeps)
+    plant_step(
+        s, tl, tr, h_v, h_omega, plant_params_at(t, faults, p, p_lost), variant, field, T, substeps
+    )
     return tl, tr
+
+
+@njit(cache=True)
+def plant_params_at(t: float, faults: np.ndarray, p: np.ndarray, p_lost: np.ndarray) -> np.ndarray:
+    """The plant parameters in force at time ``t``: ``p_lost`` from the grip-loss time on."""
+    return p_lost if t >= faults[F_LOSS_TIME] else p
 
 
 @njit(cache=True)

@@ -36,6 +36,7 @@ from antislip.closedloop import (
     VC_PI,
     closed_loop_step,
     diverged,
+    plant_params_at,
     velocity_command,
 )
 from antislip.faults import NO_FAULTS, Faults
@@ -112,7 +113,8 @@ def run_tracking(
     for k in range(log.shape[0]):
         t = k * T
         vd, wd, ex, ey = posture_command(s[0], s[1], s[2], t, pa, pp, prb)
-        rl, rr, _, _ = anti_slip_factors(s[0], s[1], s[2], s[3], s[4], p, field)
+        pk = plant_params_at(t, faults, p, p_lost)
+        rl, rr, _, _ = anti_slip_factors(s[0], s[1], s[2], s[3], s[4], pk, field)
         xr, yr, _, _, _ = reference_at_time(t, pa)
         _log_row(log, k, t, s, vd, wd, 0.0, 0.0, rl, rr, xr, yr, ex, ey)
         tl, tr = closed_loop_step(
