@@ -121,7 +121,6 @@ def test_noise_is_seen_by_the_controller_only_and_is_seeded() -> None:
 def test_closed_loop_step_measures_with_noise_and_steps_the_true_state() -> None:
     from antislip.baselines import pi_initial_state
     from antislip.closedloop import VC_PI, closed_loop_step, velocity_command
-    from antislip.fuzzy import RuleBase  # noqa: F401  (rule base arrays below)
     from antislip.integrate import plant_step
     from antislip.tracking import fuzzy_rule_base, pi_controller
 
