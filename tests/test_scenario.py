@@ -21,6 +21,7 @@ from hypothesis import strategies as st
 
 from antislip import cli
 from antislip.controller import DHPController, DHPSettings
+from antislip.faults import Faults
 from antislip.io import read_npz
 from antislip.params import VehicleParams
 from antislip.reproduce import ReproduceConfig
@@ -101,7 +102,9 @@ def test_defaults_are_filled_in() -> None:
     assert set(d) == {"kind", "seed", "output", "vehicle", "plant", "road", "path", "posture"} | {
         "track",
         "controller",
+        "faults",
     }
+    assert scn.faults == Faults()
 
 
 def test_toml_writer_round_trips_odd_values() -> None:
@@ -478,3 +481,56 @@ def test_broken_files_end_in_one_line(content: bytes) -> None:
             assert text.count("\n") == 1 and text.startswith("antislip run: "), text
         else:
             assert code == 0, text
+
+
+def test_faults_table_runs_and_reruns_bit_for_bit(tmp_path: Path) -> None:
+    text = """
+kind = "track"
+[road]
+name = "road2"
+[controller]
+name = "pi"
+[track]
+extra_time = 0.0
+[faults]
+noise_v = 0.01
+noise_seed = 4
+weak_wheel = "left"
+weak_factor = 0.8
+torque_saturation = 20.0
+grip_loss_wheel = "right"
+grip_loss_time = 3.0
+"""
+    src = tmp_path / "f.toml"
+    src.write_text(text)
+    a = tmp_path / "a"
+    assert cli.main(["run", str(src), "--set", f"output.folder={str(a)!r}"]) == 0
+    scn = load_scenario(a / "scenario.toml")
+    assert scn.faults.grip_loss_wheel == "right" and scn.faults.torque_saturation == 20.0
+    b = tmp_path / "b"
+    assert cli.main(["run", str(a / "scenario.toml"), "--set", f"output.folder={str(b)!r}"]) == 0
+    _same_npz(a / "run.npz", b / "run.npz")
+    run = read_npz(a / "run.npz")
+    late = run["time"] >= 3.0
+    assert np.all(run["rho_r"][late] == 0.2) and np.all(run["rho_r"][~late] == 1.0)
+    assert np.max(np.abs(run["tau_l"])) <= 20.0 * 0.8 + 1e-12
+
+
+@pytest.mark.parametrize(
+    ("line", "needle"),
+    [
+        ("weak_factor = 0.0", "faults.weak_factor = 0.0"),
+        ("weak_wheel = 'front'", "faults.weak_wheel = 'front'"),
+        ("torque_saturation = -1.0", "faults.torque_saturation = -1.0"),
+        ("noise_v = nan", "faults.noise_v = nan"),
+        ("grip_los_time = 1.0", "did you mean 'grip_loss_time'"),
+    ],
+)
+def test_bad_faults_table_is_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], line: str, needle: str
+) -> None:
+    src = tmp_path / "f.toml"
+    src.write_text(f'kind = "learn"\n[learn]\nsteps = 10\n[faults]\n{line}\n')
+    assert cli.main(["run", str(src)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0], err

@@ -138,7 +138,7 @@ def _run_learn(scn: Scenario, out: Path) -> int:
         commands = simulation1_commands(lrn.steps, cfg.T)
     else:
         commands = plant_mod.stepped_torques(read_command_csv(lrn.commands), lrn.steps, cfg.T)
-    run = run_learning(ctrl, commands, cfg, decimation=lrn.decimation)
+    run = run_learning(ctrl, commands, cfg, decimation=lrn.decimation, faults=scn.faults)
     run.save(out)
     ctrl.save(out / "weights.npz")
     save_figure(plotting.plot_learning_tracking(run), out / "tracking.png")
@@ -181,19 +181,29 @@ def _run_track(scn: Scenario, out: Path) -> int:
     else:
         spec = fuzzy_controller(ctl.fuzzy)
     assert scn.path is not None and scn.posture is not None  # resolved for kind "track"
-    cfg = TrackingConfig(scn.plant_config(), scn.path, scn.posture, scn.extra_time)
+    cfg = TrackingConfig(scn.plant_config(), scn.path, scn.posture, scn.extra_time, scn.faults)
     res = track(spec, cfg)
     arrays = res.arrays()
     arrays["final_state"] = res.final_state
     write_npz(out / "run.npz", arrays)
-    if not np.all(np.isfinite(res.log)):
-        print(f"antislip run: the tracking run diverged; wrote {out / 'run.npz'}", file=sys.stderr)
-        return 3
     summary = tracking_summary(res)
     write_json(
         out / "metrics.json",
-        _jsonable({"summary": summary, "segments": segment_metrics(res), "config": res.config}),
+        _jsonable(
+            {
+                "status": res.status,
+                "summary": summary,
+                "segments": segment_metrics(res),
+                "config": res.config,
+            }
+        ),
     )
+    if res.status != "ok":
+        print(
+            f"antislip run: the tracking run {res.status}; wrote what was logged to {out}",
+            file=sys.stderr,
+        )
+        return 3
     title = f"{ctl.name} velocity control on {cfg.plant.road.name}, {cfg.plant.variant} variant"
     save_figure(plotting.plot_path(res, cfg.plant.road, title=title), out / "path.png")
     for q in ("v", "omega"):

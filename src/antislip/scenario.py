@@ -36,6 +36,7 @@ from typing import Any
 from antislip.baseline_design import DESIGNED_FUZZY, DESIGNED_PI
 from antislip.baselines import FuzzyVelocityParams, PIParams
 from antislip.controller import DHPController, DHPSettings
+from antislip.faults import NO_FAULTS, WHEELS, Faults
 from antislip.params import VARIANTS, VehicleParams
 from antislip.path import PathParams
 from antislip.plant import PlantConfig
@@ -46,12 +47,22 @@ KINDS = ("simulate", "learn", "track", "reproduce")
 #: The tables each kind reads; any other known table is an error for that kind.
 SECTIONS: dict[str, tuple[str, ...]] = {
     "simulate": ("output", "vehicle", "plant", "road", "simulate"),
-    "learn": ("output", "vehicle", "plant", "road", "controller", "learn"),
-    "track": ("output", "vehicle", "plant", "road", "path", "posture", "controller", "track"),
+    "learn": ("output", "vehicle", "plant", "road", "controller", "learn", "faults"),
+    "track": (
+        "output",
+        "vehicle",
+        "plant",
+        "road",
+        "path",
+        "posture",
+        "controller",
+        "track",
+        "faults",
+    ),
     "reproduce": ("output", "vehicle", "controller", "reproduce"),
 }
 ALL_SECTIONS: tuple[str, ...] = ("output", "vehicle", "plant", "road", "simulate", "learn")
-ALL_SECTIONS += ("track", "path", "posture", "controller", "reproduce")
+ALL_SECTIONS += ("track", "path", "posture", "controller", "reproduce", "faults")
 TOP_KEYS = ("kind", "seed", *ALL_SECTIONS)
 DEFAULT_OUTPUT = {
     "simulate": "out/simulate",
@@ -350,6 +361,7 @@ class Scenario:
     extra_time: float = 2.0
     controller: ControllerSpec | None = None
     reproduce: ReproduceSpec | None = None
+    faults: Faults = NO_FAULTS
     source: str | None = field(default=None, compare=False)
 
     # -- what the existing APIs take -----------------------------------------------------------
@@ -444,6 +456,8 @@ class Scenario:
             else:
                 ctl["fuzzy"] = c.fuzzy.to_dict()
             out["controller"] = ctl
+        if "faults" in SECTIONS[self.kind]:
+            out["faults"] = dataclasses.asdict(self.faults)
         if self.reproduce is not None:
             out["reproduce"] = {
                 "sim1_steps": self.reproduce.sim1_steps,
@@ -667,6 +681,8 @@ def _resolve(raw: dict[str, Any], base: Path, source: str | None) -> Scenario:
             )
     if "controller" in SECTIONS[kind]:
         scn["controller"] = _controller(top, kind, base, vehicle, T)
+    if "faults" in SECTIONS[kind]:
+        scn["faults"] = _record(top.sub("faults", _names(Faults)), Faults, NO_FAULTS, _FAULT_CONVS)
     if kind == "reproduce":
         rep = top.sub("reproduce", ("sim1_steps", "variants", "controllers"))
         from antislip.reproduce import CONTROLLERS
@@ -680,6 +696,19 @@ def _resolve(raw: dict[str, Any], base: Path, source: str | None) -> Scenario:
             ),
         )
     return Scenario(**scn, source=source)
+
+
+_FAULT_CONVS: dict[str, Callable[[str, Any], Any]] = {
+    "noise_v": lambda k, v: _float(k, v, lo=0.0, lo_open=False),
+    "noise_omega": lambda k, v: _float(k, v, lo=0.0, lo_open=False),
+    "noise_seed": lambda k, v: _int(k, v, 0),
+    "torque_saturation": lambda k, v: _float(k, v, lo=0.0, allow_inf=True),
+    "weak_wheel": lambda k, v: _str(k, v, WHEELS),
+    "weak_factor": lambda k, v: _float(k, v, lo=0.0, hi=1.0),
+    "grip_loss_wheel": lambda k, v: _str(k, v, WHEELS),
+    "grip_loss_time": lambda k, v: _float(k, v, lo=0.0, lo_open=False),
+    "grip_loss_rho": lambda k, v: _float(k, v, lo=0.0, hi=1.0),
+}
 
 
 def _names(cls: type) -> list[str]:
