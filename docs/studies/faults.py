@@ -95,8 +95,10 @@ def main() -> None:
         "left-turn path over road 2 (`docs/studies/faults.py` states the setup and the faults;",
         "it was fixed before the run). Errors are RMS over the whole run against the posture",
         "controller's commands; the path deviation is the largest distance of the axle centre",
-        'from the reference path; "stable" means not diverged and ending within 0.5 m of the',
-        "path's end. The program kept running in every case (no exception, no lost file).",
+        "from the reference path, the end error the distance from the path's end point when the",
+        'run stops; "stable" means not diverged and within 1 m of the path throughout (the',
+        "script's docstring says why the end error is not part of it). The program kept running",
+        "in every case (no exception, no lost file).",
         "",
         f"Measured with antislip {antislip.__version__} on {platform.machine()} / Python "
         f"{platform.python_version()} in {elapsed:.0f} s:",
