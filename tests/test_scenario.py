@@ -477,8 +477,12 @@ def test_broken_files_end_in_one_line(content: bytes) -> None:
             os.chdir(cwd)
         text = err.getvalue()
         assert "Traceback" not in text
-        if code in (2, 3):
+        if code == 2:
             assert text.count("\n") == 1 and text.startswith("antislip run: "), text
+        elif code == 3:
+            # A run that diverged: progress lines may come first, the last line says so.
+            last = text.strip().splitlines()[-1]
+            assert last.startswith("antislip run: ") and "diverged" in last, text
         else:
             assert code == 0, text
 

@@ -17,14 +17,7 @@ from numba import njit
 
 from antislip import _validate
 from antislip.baselines import fuzzy_rule_base
-from antislip.closedloop import (
-    OMEGA_BOUND,
-    STATUS_OK,
-    V_BOUND,
-    VC_DHP,
-    closed_loop_step,
-    diverged,
-)
+from antislip.closedloop import STATUS_OK, VC_DHP, closed_loop_step, diverged
 from antislip.controller import DHPController, DHPSettings
 from antislip.dhp import N_DIAG, S_WA, S_WV
 from antislip.faults import NO_FAULTS, Faults
@@ -37,8 +30,6 @@ from antislip.plant import PlantConfig
 L_T, L_V, L_W, L_VD, L_WD, L_TL, L_TR, L_U = range(8)
 N_LOG = 8
 LOG_NAMES = ("time", "v", "omega", "v_d", "omega_d", "tau_l", "tau_r", "utility")
-
-__all__ = ["OMEGA_BOUND", "STATUS_OK", "V_BOUND"]  # re-exported: the divergence criterion
 
 #: Success criterion of Simulation 1 (issue 3): both RMS errors after step 3000 at most this.
 SUCCESS_RMS = 0.02

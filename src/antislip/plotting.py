@@ -14,7 +14,8 @@ from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from antislip.metrics import MIN_SEGMENT  # noqa: E402
-from antislip.roads import AntiSlipField  # noqa: E402
+from antislip.params import VehicleParams  # noqa: E402
+from antislip.roads import AntiSlipField, wheel_contacts  # noqa: E402
 
 RHO_CMAP = "RdYlGn"
 
@@ -61,18 +62,20 @@ def path_extent(
 
 
 def plot_path(
-    run: Any, field: AntiSlipField, ax: Axes | None = None, title: str | None = None
+    run: Any,
+    field: AntiSlipField,
+    ax: Axes | None = None,
+    title: str | None = None,
+    b: float = VehicleParams.b,
 ) -> Figure:
     """The robot's path over the zone map, wheel tracks coloured by their anti-slip factor.
 
-    ``run`` is any record with ``x, y, theta, rho_l, rho_r`` arrays (a Trajectory).
+    ``run`` is any record with ``x, y, theta, rho_l, rho_r`` arrays (a Trajectory); ``b``
+    is the robot's half axle width [m] (Table 1's by default).
     """
     fig, ax = _axes(ax)
-    b = 0.265 if not hasattr(run, "b") else run.b
-    xl = run.x - b * np.sin(run.theta)
-    yl = run.y + b * np.cos(run.theta)
-    xr = run.x + b * np.sin(run.theta)
-    yr = run.y - b * np.cos(run.theta)
+    # The same contact points as the physics (eqs. 19/20 with the erratum), on whole arrays.
+    xl, yl, xr, yr = (np.asarray(c) for c in wheel_contacts(run.x, run.y, run.theta, b))
     extent = path_extent([xl, xr], [yl, yr])
     im = draw_zone_map(field, extent, ax)
     ax.plot(run.x, run.y, color="k", lw=1.0, label="axle centre")

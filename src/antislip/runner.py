@@ -115,6 +115,7 @@ def _run_simulate(scn: Scenario, out: Path) -> int:
         run,
         cfg.road,
         title=f"open loop on {cfg.road.name}, {cfg.variant} variant, {s.duration:g} s",
+        b=cfg.params.b,
     )
     save_figure(fig, out / "path.png")
     print(
@@ -205,7 +206,9 @@ def _run_track(scn: Scenario, out: Path) -> int:
         )
         return 3
     title = f"{ctl.name} velocity control on {cfg.plant.road.name}, {cfg.plant.variant} variant"
-    save_figure(plotting.plot_path(res, cfg.plant.road, title=title), out / "path.png")
+    save_figure(
+        plotting.plot_path(res, cfg.plant.road, title=title, b=cfg.plant.params.b), out / "path.png"
+    )
     for q in ("v", "omega"):
         save_figure(
             plotting.plot_velocity_segments(res, q, title=f"{q}(t), {title}"), out / f"{q}.png"
