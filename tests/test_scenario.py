@@ -538,3 +538,45 @@ def test_bad_faults_table_is_one_line(
     assert cli.main(["run", str(src)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0], err
+
+
+def test_montecarlo_writes_and_reruns_its_scenario(tmp_path: Path) -> None:
+    a = tmp_path / "a"
+    argv = ["montecarlo", "--runs", "3", "--steps", "300", "--quiet", "--out", str(a)]
+    assert cli.main(argv) == 0
+    scn = load_scenario(a / "scenario.toml")
+    assert scn.kind == "montecarlo" and scn.montecarlo is not None
+    assert (scn.montecarlo.runs, scn.montecarlo.steps) == (3, 300)
+    b = tmp_path / "b"
+    assert cli.main(["run", str(a / "scenario.toml"), "--set", f"output.folder={str(b)!r}"]) == 0
+    assert (a / "runs.csv").read_bytes() == (b / "runs.csv").read_bytes()
+
+
+def test_montecarlo_scenario_with_flag_overrides(tmp_path: Path) -> None:
+    out = tmp_path / "o"
+    argv = ["montecarlo", "--scenario", str(EXAMPLES / "montecarlo_random_roads.toml")]
+    argv += ["--runs", "1", "--controllers", "fuzzy", "--variants", "paper", "--quiet"]
+    assert cli.main([*argv, "--out", str(out)]) == 0
+    scn = load_scenario(out / "scenario.toml")
+    assert scn.montecarlo is not None and scn.montecarlo.study == "sim2"
+    assert scn.montecarlo.controllers == ("fuzzy",) and scn.montecarlo.runs == 1
+
+
+@pytest.mark.parametrize(
+    ("sets", "needle"),
+    [
+        (["montecarlo.study=sim9"], "montecarlo.study = 'sim9'"),
+        (["montecarlo.rho_range=[0.0, 1.0]"], "montecarlo.rho_range"),
+        (["montecarlo.controllers=['lqr']"], "montecarlo.controllers"),
+        (["montecarlo.run=3"], "did you mean 'runs'"),
+    ],
+)
+def test_bad_montecarlo_scenario_is_one_line(
+    capsys: pytest.CaptureFixture[str], sets: list[str], needle: str
+) -> None:
+    argv = ["run", str(EXAMPLES / "montecarlo_random_roads.toml")]
+    for s in sets:
+        argv += ["--set", s]
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0], err

@@ -8,7 +8,6 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import antislip
-from antislip import _validate
 
 EXIT_OK = 0
 EXIT_DIVERGED = 3
@@ -86,32 +85,6 @@ def _add_plant_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the disturbance (default 0)")
 
 
-def _cmd_montecarlo(args: argparse.Namespace) -> int:
-    from typing import Any
-
-    from antislip.controller import DHPController
-    from antislip.montecarlo import run_study
-
-    options: dict[str, Any] = {"seed": args.seed, "threads": args.threads}
-    if args.study == "sim1":
-        options["steps"] = args.steps
-        options["variant"] = args.variant
-    else:
-        options.update(
-            rho_range=args.rho_range,
-            width_range=args.width_range,
-            variants=tuple(args.variants.split(",")),
-            controllers=tuple(args.controllers.split(",")),
-            dhp_seed=args.dhp_seed,
-        )
-        if args.weights is not None:
-            options["dhp_start"] = DHPController.load(args.weights)
-    if args.threads is not None:
-        _validate.positive_int("threads", args.threads)
-    run_study(args.study, args.runs, args.out, quiet=args.quiet, **options)
-    return EXIT_OK
-
-
 # --- scenario files (antislip.scenario) ---------------------------------------------------------
 
 #: Each command's flags as scenario key paths: a flag given with --scenario overrides the file.
@@ -135,6 +108,13 @@ _SCENARIO_KEYS: dict[str, dict[str, str]] = {
         "out": "output.folder", "seed": "seed", "sim1_steps": "reproduce.sim1_steps",
         "variants": "reproduce.variants", "weights": "controller.weights",
     },
+    "montecarlo": {
+        "out": "output.folder", "seed": "seed", "study": "montecarlo.study",
+        "runs": "montecarlo.runs", "steps": "montecarlo.steps", "variant": "montecarlo.variant",
+        "rho_range": "montecarlo.rho_range", "width_range": "montecarlo.width_range",
+        "variants": "montecarlo.variants", "controllers": "montecarlo.controllers",
+        "dhp_seed": "montecarlo.dhp_seed", "weights": "montecarlo.weights",
+    },
 }  # fmt: skip
 
 
@@ -155,22 +135,25 @@ def _scenario_overrides(command: str, args: argparse.Namespace, only: set[str] |
         value = getattr(args, dest, None)
         if value is None or (only is not None and dest not in only):
             continue
-        if dest == "variants":
+        if dest in ("variants", "controllers"):
             value = value.split(",")
         out[key] = list(value) if isinstance(value, tuple) else value
     return out
 
 
 def _cmd_resolved(args: argparse.Namespace) -> int:
-    """``simulate``, ``learn``, ``reproduce``: the flags, over ``--scenario FILE`` if given,
-    resolved into one scenario and run by :func:`antislip.runner.run_scenario`."""
+    """``simulate``, ``learn``, ``reproduce``, ``montecarlo``: the flags, over ``--scenario
+    FILE`` if given, resolved into one scenario and run by
+    :func:`antislip.runner.run_scenario`."""
     from antislip.runner import run_scenario
     from antislip.scenario import load_scenario, read_scenario_file
 
     command = args.command
+    quiet: bool = getattr(args, "quiet", False)
+    threads: int | None = getattr(args, "threads", None)
     if args.scenario is None:
         overrides = {"kind": command, **_scenario_overrides(command, args, None)}
-        return run_scenario(load_scenario(None, overrides))
+        return run_scenario(load_scenario(None, overrides), quiet=quiet, threads=threads)
     try:
         kind = read_scenario_file(args.scenario).get("kind")
     except ValueError:
@@ -181,7 +164,8 @@ def _cmd_resolved(args: argparse.Namespace) -> int:
             f"{command!r} (run this file with 'antislip run {args.scenario}')"
         )
     given = _given_options(getattr(args, "_argv", [])) - {"scenario"}
-    return run_scenario(load_scenario(args.scenario, _scenario_overrides(command, args, given)))
+    scn = load_scenario(args.scenario, _scenario_overrides(command, args, given))
+    return run_scenario(scn, quiet=quiet, threads=threads)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -279,7 +263,8 @@ def build_parser() -> argparse.ArgumentParser:
     mc.add_argument("--threads", type=int, help="numba threads (default: all cores)")
     mc.add_argument("--quiet", action="store_true", help="no progress bar")
     mc.add_argument("--out", default="out/montecarlo", help="output folder")
-    mc.set_defaults(func=_cmd_montecarlo)
+    mc.add_argument("--scenario", metavar="FILE", help="scenario file; flags given override it")
+    mc.set_defaults(func=_cmd_resolved)
 
     run = sub.add_parser("run", help="run a scenario file (TOML; see README, 'Scenario files')")
     run.add_argument("file", metavar="FILE", help="the scenario file, e.g. examples/sim1.toml")

@@ -252,7 +252,10 @@ def plot_distribution(
                 ax.hist(f, bins=min(40, max(5, f.size // 5)), alpha=0.5, label=lab)
         ax.set_xlabel(quantity)
         ax.set_ylabel("runs")
-        ax.legend(fontsize="small")
+        if any(f.size for f in finite):
+            ax.legend(fontsize="small")
+        else:
+            ax.text(0.5, 0.5, "no finite values", transform=ax.transAxes, ha="center")
     ax.set_title(title or quantity)
     ax.grid(True, alpha=0.3)
     return fig

@@ -26,6 +26,7 @@ from antislip.scenario import (
     SIMULATION1_COMMANDS,
     ControllerSpec,
     LearnSpec,
+    MonteCarloSpec,
     Scenario,
     SimulateSpec,
     read_command_csv,
@@ -61,6 +62,11 @@ def write_resolved(scenario: Scenario, folder: str | os.PathLike[str]) -> Path:
         if scn.learn is not None and scn.learn.commands != SIMULATION1_COMMANDS:
             c = copy(scn.learn.commands, COPIED_NAMES["commands"])
             scn = dataclasses.replace(scn, learn=dataclasses.replace(scn.learn, commands=c))
+        if scn.montecarlo is not None and scn.montecarlo.weights is not None:
+            w = copy(scn.montecarlo.weights, COPIED_NAMES["weights"])
+            scn = dataclasses.replace(
+                scn, montecarlo=dataclasses.replace(scn.montecarlo, weights=w)
+            )
         if scn.simulate is not None and scn.simulate.torque_csv is not None:
             c = copy(scn.simulate.torque_csv, COPIED_NAMES["torque_csv"])
             scn = dataclasses.replace(scn, simulate=dataclasses.replace(scn.simulate, torque_csv=c))
@@ -241,6 +247,29 @@ def _run_reproduce(scn: Scenario, out: Path) -> int:
     return 0
 
 
+def _run_montecarlo(
+    scn: Scenario, out: Path, quiet: bool = False, threads: int | None = None
+) -> int:
+    from antislip.montecarlo import run_study
+
+    mc = scn.montecarlo or MonteCarloSpec()
+    options: dict[str, Any] = {"seed": scn.seed}
+    if mc.study == "sim1":
+        options.update(steps=mc.steps, variant=mc.variant)
+    else:
+        options.update(
+            rho_range=mc.rho_range,
+            width_range=mc.width_range,
+            variants=mc.variants,
+            controllers=mc.controllers,
+            dhp_seed=mc.dhp_seed,
+        )
+        if mc.weights is not None:
+            options["dhp_start"] = DHPController.load(mc.weights)
+    run_study(mc.study, mc.runs, out, quiet=quiet, threads=threads, **options)
+    return 0
+
+
 _RUNNERS: dict[str, Callable[[Scenario, Path], int]] = {
     "simulate": _run_simulate,
     "learn": _run_learn,
@@ -249,16 +278,24 @@ _RUNNERS: dict[str, Callable[[Scenario, Path], int]] = {
 }
 
 
-def run_scenario(scenario: Scenario) -> int:
+def run_scenario(scenario: Scenario, *, quiet: bool = False, threads: int | None = None) -> int:
     """Run a scenario, write its results and ``scenario.toml`` into its output folder.
 
-    Returns the exit code: 0 done, 3 the run diverged (what was logged is written). Bad input
-    raises ``ValueError``.
+    ``quiet`` (no progress bar) and ``threads`` (numba threads) change how a Monte Carlo
+    study runs, never what it computes, so they are not part of the scenario. Returns the
+    exit code: 0 done, 3 the run diverged (what was logged is written). Bad input raises
+    ``ValueError``.
     """
     from antislip.io import check_writable_dir
 
     out = check_writable_dir(scenario.output)
     write_resolved(scenario, out)
+    if scenario.kind == "montecarlo":
+        if threads is not None:
+            from antislip import _validate
+
+            _validate.positive_int("threads", threads)
+        return _run_montecarlo(scenario, out, quiet=quiet, threads=threads)
     return _RUNNERS[scenario.kind](scenario, out)
 
 

@@ -43,7 +43,7 @@ from antislip.plant import PlantConfig
 from antislip.posture import PostureParams
 from antislip.roads import ROAD_ZONE_VALUES, AntiSlipField, Polygon, Rectangle, parse_road
 
-KINDS = ("simulate", "learn", "track", "reproduce")
+KINDS = ("simulate", "learn", "track", "reproduce", "montecarlo")
 #: The tables each kind reads; any other known table is an error for that kind.
 SECTIONS: dict[str, tuple[str, ...]] = {
     "simulate": ("output", "vehicle", "plant", "road", "simulate"),
@@ -60,15 +60,17 @@ SECTIONS: dict[str, tuple[str, ...]] = {
         "faults",
     ),
     "reproduce": ("output", "vehicle", "controller", "reproduce"),
+    "montecarlo": ("output", "montecarlo"),
 }
 ALL_SECTIONS: tuple[str, ...] = ("output", "vehicle", "plant", "road", "simulate", "learn")
-ALL_SECTIONS += ("track", "path", "posture", "controller", "reproduce", "faults")
+ALL_SECTIONS += ("track", "path", "posture", "controller", "reproduce", "faults", "montecarlo")
 TOP_KEYS = ("kind", "seed", *ALL_SECTIONS)
 DEFAULT_OUTPUT = {
     "simulate": "out/simulate",
     "learn": "out/learn",
     "track": "out/track",
     "reproduce": "report",
+    "montecarlo": "out/montecarlo",
 }
 DEFAULT_ROAD = {"simulate": "road1", "learn": "constant:1.0", "track": "road1"}
 CONTROLLER_NAMES = {"learn": ("dhp",), "track": ("fuzzy", "pi", "dhp")}
@@ -337,6 +339,26 @@ class ReproduceSpec:
 
 
 @dataclass(frozen=True)
+class MonteCarloSpec:
+    """A Monte Carlo study (:func:`antislip.montecarlo.run_study`); ``seed`` is the top one.
+
+    ``steps`` and ``variant`` are for ``study = "sim1"``; the ranges, ``variants``,
+    ``controllers``, ``dhp_seed`` and ``weights`` (absolute path or None) for ``"sim2"``.
+    """
+
+    study: str = "sim1"
+    runs: int = 100
+    steps: int = 10_000
+    variant: str = "paper"
+    rho_range: tuple[float, float] = (0.2, 1.0)
+    width_range: tuple[float, float] = (1.0, 4.0)
+    variants: tuple[str, ...] = ("paper", "traction")
+    controllers: tuple[str, ...] = ("fuzzy", "pi", "dhp")
+    dhp_seed: int = 0
+    weights: str | None = None
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A whole run, resolved from a scenario file with every default filled in.
 
@@ -362,6 +384,7 @@ class Scenario:
     controller: ControllerSpec | None = None
     reproduce: ReproduceSpec | None = None
     faults: Faults = NO_FAULTS
+    montecarlo: MonteCarloSpec | None = None
     source: str | None = field(default=None, compare=False)
 
     # -- what the existing APIs take -----------------------------------------------------------
@@ -407,7 +430,8 @@ class Scenario:
 
         out: dict[str, Any] = {"kind": self.kind, "seed": self.seed}
         out["output"] = {"folder": self.output}
-        out["vehicle"] = self.vehicle.to_dict()
+        if "vehicle" in SECTIONS[self.kind]:
+            out["vehicle"] = self.vehicle.to_dict()
         if self.road is not None:
             out["plant"] = {
                 "variant": self.variant,
@@ -458,6 +482,11 @@ class Scenario:
             out["controller"] = ctl
         if "faults" in SECTIONS[self.kind]:
             out["faults"] = dataclasses.asdict(self.faults)
+        if self.montecarlo is not None:
+            mc = {k: v for k, v in dataclasses.asdict(self.montecarlo).items() if v is not None}
+            if self.montecarlo.weights is not None:
+                mc["weights"] = rel(self.montecarlo.weights)
+            out["montecarlo"] = {k: list(v) if isinstance(v, tuple) else v for k, v in mc.items()}
         if self.reproduce is not None:
             out["reproduce"] = {
                 "sim1_steps": self.reproduce.sim1_steps,
@@ -695,7 +724,42 @@ def _resolve(raw: dict[str, Any], base: Path, source: str | None) -> Scenario:
                 "controllers", lambda k, v: _choices(k, v, CONTROLLERS), CONTROLLERS
             ),
         )
+    if kind == "montecarlo":
+        scn["montecarlo"] = _montecarlo(top.sub("montecarlo", _names(MonteCarloSpec)), base)
     return Scenario(**scn, source=source)
+
+
+def _montecarlo(t: _Table, base: Path) -> MonteCarloSpec:
+    from antislip.montecarlo import CONTROLLERS as MC_CONTROLLERS
+    from antislip.montecarlo import STUDIES
+
+    def rng(k: str, v: object, lo_open: bool) -> tuple[float, float]:
+        lo, hi = _floats(k, v, 2)
+        if not (lo > 0.0 if lo_open else lo >= 0.0) or hi < lo:
+            raise _bad(
+                k, v, "must be [lo, hi] with " + ("0 < lo" if lo_open else "0 <= lo") + " <= hi"
+            )
+        return lo, hi
+
+    d = MonteCarloSpec()
+    rho = t.get("rho_range", lambda k, v: rng(k, v, True), d.rho_range)
+    if rho[1] > 1.0:
+        raise _bad(t.key("rho_range"), list(rho), "must lie in (0, 1]")
+    weights = t.get("weights", lambda k, v: _path_in(base, k, v), None)
+    return MonteCarloSpec(
+        study=t.get("study", lambda k, v: _str(k, v, STUDIES), d.study),
+        runs=t.get("runs", lambda k, v: _int(k, v, 1, 1_000_000), d.runs),
+        steps=t.get("steps", lambda k, v: _int(k, v, 1, MAX_STEPS), d.steps),
+        variant=t.get("variant", lambda k, v: _str(k, v, VARIANTS), d.variant),
+        rho_range=rho,
+        width_range=t.get("width_range", lambda k, v: rng(k, v, True), d.width_range),
+        variants=t.get("variants", lambda k, v: _choices(k, v, tuple(VARIANTS)), d.variants),
+        controllers=t.get(
+            "controllers", lambda k, v: _choices(k, v, MC_CONTROLLERS), d.controllers
+        ),
+        dhp_seed=t.get("dhp_seed", lambda k, v: _int(k, v, 0), d.dhp_seed),
+        weights=weights,
+    )
 
 
 _FAULT_CONVS: dict[str, Callable[[str, Any], Any]] = {
