@@ -270,3 +270,37 @@ def test_not_a_weights_file(saved: tuple[DHPController, Path], tmp_path: Path) -
     _, path = saved
     _rewrite(path, format=np.array("something-else"))
     _one_line_error(path, "not an antislip weights file")
+
+
+def test_weights_file_records_network_shapes_and_refuses_others(tmp_path: Path) -> None:
+    import hashlib
+    import json
+
+    import numpy as np
+
+    from antislip.controller import NETWORK_SHAPES
+    from antislip.io import read_npz, write_npz
+
+    path = tmp_path / "w.npz"
+    DHPController(seed=1).save(path)
+    data = read_npz(path)
+    meta = json.loads(str(data["meta"]))
+    assert (
+        meta["network_shapes"]
+        == NETWORK_SHAPES
+        == {
+            "action": [4, 3, 2],
+            "verification": [4, 3, 2],
+            "critic": [4, 3, 2],
+        }
+    )
+    # A file from a build with other hidden layers, consistent checksum and all.
+    meta["network_shapes"]["action"] = [4, 5, 2]
+    text = json.dumps(meta, sort_keys=True)
+    h = hashlib.sha256(np.ascontiguousarray(data["state"], dtype="<f8").tobytes())
+    h.update(text.encode())
+    data["meta"] = np.array(text)
+    data["checksum"] = np.array(h.hexdigest())
+    write_npz(path, data)
+    with pytest.raises(ValueError, match=r"networks of shapes .*\[4, 5, 2\]"):
+        DHPController.load(path)

@@ -37,11 +37,17 @@ from antislip.dhp import (
     dhp_step,
 )
 from antislip.io import read_npz, write_npz
-from antislip.networks import N_WEIGHTS
+from antislip.networks import N_HIDDEN, N_IN, N_OUT, N_WEIGHTS
 from antislip.params import VehicleParams
 from antislip.vehicle_model import N_THETA, nominal_theta
 
 WEIGHTS_FORMAT = "antislip-dhp-weights"
+#: Layer sizes (inputs, hidden, outputs) of the networks a weights file holds (eqs. 24-33).
+NETWORK_SHAPES = {
+    "action": [N_IN, N_HIDDEN, N_OUT],
+    "verification": [N_IN, N_HIDDEN, N_OUT],
+    "critic": [N_IN, N_HIDDEN, N_OUT],
+}
 WEIGHTS_VERSION = 1
 MODELS = {"fixed": MODEL_FIXED, "rls": MODEL_RLS}
 
@@ -270,6 +276,7 @@ class DHPController:
                 "T": self.T,
                 "seed": self.seed,
                 "state_size": N_STATE,
+                "network_shapes": NETWORK_SHAPES,
             },
             sort_keys=True,
         )
@@ -329,8 +336,13 @@ class DHPController:
             vehicle = VehicleParams.from_dict(info["vehicle"])
             T = float(info["T"])
             seed = int(info["seed"])
+            shapes = info["network_shapes"]
         except (KeyError, TypeError, ValueError, json.JSONDecodeError) as exc:
             raise ValueError(f"{path}: unreadable settings in weights file ({exc})") from None
+        if shapes != NETWORK_SHAPES:
+            raise ValueError(
+                f"{path}: networks of shapes {shapes}; this antislip has {NETWORK_SHAPES}"
+            )
         if params is not None and params != vehicle:
             diff = [k for k, v in params.to_dict().items() if vehicle.to_dict()[k] != v]
             raise ValueError(
