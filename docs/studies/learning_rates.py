@@ -70,8 +70,9 @@ def main() -> None:
     lines = [
         "# Choosing the learning rates alpha and eta",
         "",
-        "The paper gives neither the action-network rate alpha (eq. 34) nor the verification-network",
-        "rate eta (eq. 37). They were chosen by the study in `docs/studies/learning_rates.py`, whose",
+        "The paper gives neither the action-network rate alpha (eq. 34) nor the",
+        "verification-network rate eta (eq. 37). They were chosen by the study in",
+        "`docs/studies/learning_rates.py`, whose",
         "procedure was fixed before any result was seen:",
         "",
         "1. grid alpha in {"
@@ -84,54 +85,47 @@ def main() -> None:
         "3. the cell with the highest success rate wins (success: not diverged and both RMS errors",
         "   over steps 3000..10000 at most 0.02); ties go to the lower 90th percentile of",
         "   max(rms_v, rms_omega), then to the smaller alpha;",
-        f"4. the winner is then measured on {HELD_OUT.size} held-out seeds {HELD_OUT[0]}..{HELD_OUT[-1]}",
+        f"4. the winner is then measured on {HELD_OUT.size} held-out seeds"
+        f" {HELD_OUT[0]}..{HELD_OUT[-1]}",
         "   (the seeds tests and the reproduction use).",
         "",
         f"Measured with antislip {antislip.__version__} on {platform.machine()} / Python"
         f" {platform.python_version()} in {elapsed:.0f} s:"
         " `.venv/bin/python docs/studies/learning_rates.py`.",
         "",
-        "## Success rate on the selection seeds (fraction of 100)",
-        "",
-        "| alpha \\ eta | " + " | ".join(f"{e:g}" for e in ETAS) + " |",
-        "|---|" + "---|" * len(ETAS),
     ]
-    for a in ALPHAS:
-        lines.append(
-            f"| {a:g} | " + " | ".join(f"{grid[(a, e)]['success']:.2f}" for e in ETAS) + " |"
-        )
+    for title, key, fmt in (
+        ("Success rate on the selection seeds (fraction of 100)", "success", ".2f"),
+        ("Diverged runs on the selection seeds (fraction of 100)", "diverged", ".2f"),
+        (
+            "90th percentile of max(rms_v, rms_omega) after step 3000 on the selection seeds",
+            "p90",
+            ".3g",
+        ),
+    ):
+        lines += [
+            f"## {title}",
+            "",
+            "| alpha \\ eta | " + " | ".join(f"{e:g}" for e in ETAS) + " |",
+        ]
+        lines.append("|---|" + "---|" * len(ETAS))
+        for a in ALPHAS:
+            cells = " | ".join(format(grid[(a, e)][key], fmt) for e in ETAS)
+            lines.append(f"| {a:g} | {cells} |")
+        lines.append("")
     lines += [
-        "",
-        "## Diverged runs on the selection seeds (fraction of 100)",
-        "",
-        "| alpha \\ eta | " + " | ".join(f"{e:g}" for e in ETAS) + " |",
-        "|---|" + "---|" * len(ETAS),
-    ]
-    for a in ALPHAS:
-        lines.append(
-            f"| {a:g} | " + " | ".join(f"{grid[(a, e)]['diverged']:.2f}" for e in ETAS) + " |"
-        )
-    lines += [
-        "",
-        "## 90th percentile of max(rms_v, rms_omega) after step 3000 on the selection seeds",
-        "",
-        "| alpha \\ eta | " + " | ".join(f"{e:g}" for e in ETAS) + " |",
-        "|---|" + "---|" * len(ETAS),
-    ]
-    for a in ALPHAS:
-        lines.append(f"| {a:g} | " + " | ".join(f"{grid[(a, e)]['p90']:.3g}" for e in ETAS) + " |")
-    lines += [
-        "",
         f"## Chosen: alpha = {best[0]:g}, eta = {best[1]:g}",
         "",
         "Held-out seeds 0..99, Simulation 1 with the chosen rates:",
         "",
-        "| vehicle model | slip variant | success | diverged | median rms_v [m/s] | median rms_omega [rad/s] |",
+        "| vehicle model | slip variant | success | diverged | median rms_v [m/s] |"
+        " median rms_omega [rad/s] |",
         "|---|---|---|---|---|---|",
     ]
     for (model, variant), c in held.items():
         lines.append(
-            f"| {model} | {variant} | {c['success']:.2f} | {c['diverged']:.2f} | {c['median_v']:.4f} |"
+            f"| {model} | {variant} | {c['success']:.2f} | {c['diverged']:.2f} |"
+            f" {c['median_v']:.4f} |"
             f" {c['median_w']:.5f} |"
         )
     lines += [

@@ -325,6 +325,12 @@ class BatchRun:
             raise ValueError(f"reference = {self.reference} must be -1 (none) or an index")
 
 
+def _succeeded(status: np.ndarray, rms_v: np.ndarray, rms_omega: np.ndarray) -> np.ndarray:
+    # The Simulation-1 success criterion of antislip.learn, on arrays (NaN RMS: not a success).
+    with np.errstate(invalid="ignore"):
+        return (status == STATUS_OK) & (rms_v <= SUCCESS_RMS) & (rms_omega <= SUCCESS_RMS)
+
+
 @dataclass(frozen=True)
 class BatchResult:
     """Per-run summaries of a batch (row i: run i), and the logs of the runs that kept one."""
@@ -412,12 +418,7 @@ class BatchResult:
     @property
     def success(self) -> np.ndarray:
         """Status ok and both RMS errors at most SUCCESS_RMS (the Simulation-1 criterion)."""
-        with np.errstate(invalid="ignore"):
-            return (
-                (self.status == STATUS_OK)
-                & (self.rms_v_error <= SUCCESS_RMS)
-                & (self.rms_omega_error <= SUCCESS_RMS)
-            )
+        return _succeeded(self.status, self.rms_v_error, self.rms_omega_error)
 
 
 def _pad_rows(rows: Sequence[np.ndarray]) -> np.ndarray:
@@ -569,12 +570,7 @@ class BatchSummary:
     @property
     def success(self) -> np.ndarray:
         """Success of each run (status ok and both RMS errors after step 3000 <= 0.02)."""
-        with np.errstate(invalid="ignore"):
-            return (
-                (self.status == STATUS_OK)
-                & (self.rms_v_error <= SUCCESS_RMS)
-                & (self.rms_omega_error <= SUCCESS_RMS)
-            )
+        return _succeeded(self.status, self.rms_v_error, self.rms_omega_error)
 
 
 def simulation1_runs(
