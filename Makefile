@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: test lint typecheck pytest bench reproduce clean
+.PHONY: test lint typecheck pytest bench reproduce clean clean-cache
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -36,5 +36,10 @@ bench: $(VENV)/.installed
 	$(BIN)/python bench/bench.py
 	MPLBACKEND=Agg $(BIN)/python bench/closed_loop.py
 
-clean:
+# numba's disk cache does not notice edits to a kernel's callees in other modules: after
+# changing a kernel, drop it.
+clean-cache:
+	find src -name '*.nbi' -delete -o -name '*.nbc' -delete
+
+clean: clean-cache
 	rm -rf $(VENV) build dist src/*.egg-info .pytest_cache .mypy_cache .ruff_cache
