@@ -158,3 +158,35 @@ def test_reproduction_is_deterministic(tmp_path: Path) -> None:
     assert ra.keys() == rb.keys()
     for k in ra:
         assert np.array_equal(ra[k], rb[k], equal_nan=True), k
+
+
+def test_die_out_claim_needs_an_error_that_dies_out(bounded: tuple[Path, dict[str, Any]]) -> None:
+    _, metrics = bounded
+    m = copy.deepcopy(metrics)
+    segs = m["simulation3"]["paper"]["dhp"]["road2_segments"]
+
+    def verdict() -> str:
+        rows = rep.verdicts(m)
+        return next(r for r in rows if r["variant"] == "paper" and "die out" in r["claim"])[
+            "verdict"
+        ]
+
+    for s in segs[1:]:
+        s["peak_abs_v_error_start"] = 0.01
+        s["adaptation_steps"] = 0
+    assert verdict() == "not reproduced"  # nothing appeared that could die out
+    segs[2]["peak_abs_v_error_start"] = 0.3
+    segs[2]["adaptation_steps"] = 120
+    assert verdict() == "reproduced"
+    segs[2]["adaptation_steps"] = None
+    assert verdict() == "not reproduced"
+
+
+def test_report_tables_keep_their_columns(bounded: tuple[Path, dict[str, Any]]) -> None:
+    import re
+
+    out, _ = bounded
+    for line in (out / "REPORT.md").read_text().splitlines():
+        if line.startswith("| Sim"):
+            # Six cells: seven bars that are not escaped.
+            assert len(re.findall(r"(?<!\\)\|", line)) == 7, line

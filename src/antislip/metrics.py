@@ -16,6 +16,8 @@ from scipy.spatial.distance import directed_hausdorff
 ADAPT_TOL_V = 0.05
 ADAPT_TOL_W = 0.05
 ADAPT_HOLD = 50
+#: Steps after a segment's start over which its start-of-segment error peak is taken.
+START_WINDOW = 200
 #: Runs of constant (rho_l, rho_r) shorter than this [s] are a wheel pair straddling an edge
 #: (the paper lists five segments on road 2; the straddles last 0.1-0.55 s).
 MIN_SEGMENT = 1.0
@@ -98,6 +100,9 @@ def segment_metrics(result: Any, min_duration: float = MIN_SEGMENT) -> list[dict
                     float(np.mean(np.abs(ew[(i0 + i1) // 2 : i1]))) if i1 > i0 + 1 else None
                 ),
                 "adaptation_steps": adaptation_steps(ev, ew, i0, i1),
+                "peak_abs_v_error_start": float(
+                    np.max(np.abs(ev[i0 : min(i1, i0 + START_WINDOW)]))
+                ),
             }
         )
     return out

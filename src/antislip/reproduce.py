@@ -20,7 +20,12 @@ from antislip import _validate, plotting
 from antislip.controller import DHPController, DHPSettings
 from antislip.io import check_writable_dir, save_figure, write_json, write_text
 from antislip.learn import LearningRun, simulation1
-from antislip.metrics import max_pairwise_distances, segment_metrics, tracking_summary
+from antislip.metrics import (
+    ADAPT_TOL_V,
+    max_pairwise_distances,
+    segment_metrics,
+    tracking_summary,
+)
 from antislip.params import VehicleParams
 from antislip.plant import PlantConfig
 from antislip.roads import road
@@ -238,27 +243,41 @@ def verdicts(metrics: dict[str, Any]) -> list[dict[str, str]]:
             )
         if "dhp" in seg and len(seg["dhp"]) > 1:
             later = [s["adaptation_steps"] for s in seg["dhp"][1:]]
-            ok = all(a is not None and a <= DIE_OUT_STEPS for a in later)
+            peaks = [s["peak_abs_v_error_start"] for s in seg["dhp"][1:]]
+            appeared = any(p >= ADAPT_TOL_V for p in peaks)
+            died = all(a is not None and a <= DIE_OUT_STEPS for a in later)
+            ok = appeared and died
+            if ok:
+                reason = (
+                    f"start errors up to {max(peaks):.3g} m/s adapted within {DIE_OUT_STEPS} steps"
+                )
+            elif not appeared:
+                reason = (
+                    f"no start-of-segment v error reached {ADAPT_TOL_V:g} m/s (largest"
+                    f" {max(peaks):.3g} m/s): there was no large error to die out"
+                )
+            else:
+                reason = f"some segment took longer than {DIE_OUT_STEPS} steps or never adapted"
             rows.append(
                 {
-                    "claim": "Sim 3: the v errors at the start of segments 2-5 die out soon (DHP)",
+                    "claim": "Sim 3: large v errors at the start of segments 2-5 die out soon (DHP)",
                     "variant": variant,
                     "paper": "qualitative (Fig. 10)",
-                    "measured": f"DHP adaptation steps per later segment: {later}"
-                    + (
-                        f"; fuzzy: {[s['adaptation_steps'] for s in seg['fuzzy'][1:]]}"
-                        if "fuzzy" in seg
-                        else ""
+                    "measured": (
+                        "DHP peak v error in the first 2 s of each later segment: "
+                        + ", ".join(f"{p:.3g}" for p in peaks)
+                        + f" m/s; adaptation steps: {later}"
                     ),
                     "verdict": "reproduced" if ok else "not reproduced",
-                    "why": (
-                        f"every later segment adapted within {DIE_OUT_STEPS} steps"
-                        if ok
-                        else f"some segment took longer than {DIE_OUT_STEPS} steps or never adapted"
-                    ),
+                    "why": reason,
                 }
             )
     return rows
+
+
+def _cell(text: str) -> str:
+    """Text for a Markdown table cell (a bare | would end the cell)."""
+    return text.replace("|", "\\|")
 
 
 def render_report(metrics: dict[str, Any]) -> str:
@@ -279,9 +298,8 @@ def render_report(metrics: dict[str, Any]) -> str:
         "|---|---|---|---|---|---|",
     ]
     for r in rows:
-        lines.append(
-            f"| {r['claim']} | {r['variant']} | {r['paper']} | {r['measured']} | **{r['verdict']}** | {r['why']} |"
-        )
+        cells = [_cell(r[k]) for k in ("claim", "variant", "paper", "measured")]
+        lines.append(f"| {' | '.join(cells)} | **{r['verdict']}** | {_cell(r['why'])} |")
     lines += ["", "## RMS velocity errors per road (whole run)", ""]
     lines += [
         "| variant | controller | road | rms v [m/s] | rms omega [rad/s] | max path deviation [m] |"
