@@ -173,12 +173,12 @@ def test_die_out_claim_needs_an_error_that_dies_out(bounded: tuple[Path, dict[st
 
     for s in segs[1:]:
         s["peak_abs_v_error_start"] = 0.01
-        s["adaptation_steps"] = 0
+        s["recovery_steps_after_start_peak"] = 0
     assert verdict() == "not reproduced"  # nothing appeared that could die out
     segs[2]["peak_abs_v_error_start"] = 0.3
-    segs[2]["adaptation_steps"] = 120
+    segs[2]["recovery_steps_after_start_peak"] = 120
     assert verdict() == "reproduced"
-    segs[2]["adaptation_steps"] = None
+    segs[2]["recovery_steps_after_start_peak"] = None
     assert verdict() == "not reproduced"
 
 

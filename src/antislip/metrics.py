@@ -88,6 +88,8 @@ def segment_metrics(result: Any, min_duration: float = MIN_SEGMENT) -> list[dict
     for rl, rr, t0, t1 in result.segments(min_duration):
         i0 = int(round(t0 / T))
         i1 = min(int(round(t1 / T)), t.size)
+        start = np.abs(ev[i0 : min(i1, i0 + START_WINDOW)])
+        peak = int(np.argmax(start)) if start.size else 0
         out.append(
             {
                 "rho_l": rl,
@@ -100,9 +102,9 @@ def segment_metrics(result: Any, min_duration: float = MIN_SEGMENT) -> list[dict
                     float(np.mean(np.abs(ew[(i0 + i1) // 2 : i1]))) if i1 > i0 + 1 else None
                 ),
                 "adaptation_steps": adaptation_steps(ev, ew, i0, i1),
-                "peak_abs_v_error_start": float(
-                    np.max(np.abs(ev[i0 : min(i1, i0 + START_WINDOW)]))
-                ),
+                "peak_abs_v_error_start": float(start[peak]) if start.size else None,
+                # From that peak until both errors are back within tolerance for good.
+                "recovery_steps_after_start_peak": adaptation_steps(ev, ew, i0 + peak, i1),
             }
         )
     return out

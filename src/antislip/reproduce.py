@@ -46,7 +46,7 @@ PAPER_MAX_DISTANCE = {"fuzzy": 1.08, "dhp": 0.23}
 SETTLE_CLAIM_STEPS = 4000  # "weights converge after 3000 sampling times": allow up to 4000
 RATIO_CLAIM = 2.0  # "much smaller": DHP's max distance at most half the fuzzy one
 OMEGA_RESIDUAL_RATIO = 2.0  # fuzzy's late segment-1 |omega error| at least twice DHP's
-DIE_OUT_STEPS = 200  # "dies out very soon": adaptation within 2 s at T = 0.01 s
+DIE_OUT_STEPS = 200  # "dies out very soon": back within tolerance 2 s after the peak
 
 
 @dataclass(frozen=True)
@@ -242,14 +242,14 @@ def verdicts(metrics: dict[str, Any]) -> list[dict[str, str]]:
                 }
             )
         if "dhp" in seg and len(seg["dhp"]) > 1:
-            later = [s["adaptation_steps"] for s in seg["dhp"][1:]]
-            peaks = [s["peak_abs_v_error_start"] for s in seg["dhp"][1:]]
+            later = [s["recovery_steps_after_start_peak"] for s in seg["dhp"][1:]]
+            peaks = [s["peak_abs_v_error_start"] or 0.0 for s in seg["dhp"][1:]]
             appeared = any(p >= ADAPT_TOL_V for p in peaks)
             died = all(a is not None and a <= DIE_OUT_STEPS for a in later)
             ok = appeared and died
             if ok:
                 reason = (
-                    f"start errors up to {max(peaks):.3g} m/s adapted within {DIE_OUT_STEPS} steps"
+                    f"start errors up to {max(peaks):.3g} m/s died out within {DIE_OUT_STEPS} steps"
                 )
             elif not appeared:
                 reason = (
@@ -266,7 +266,7 @@ def verdicts(metrics: dict[str, Any]) -> list[dict[str, str]]:
                     "measured": (
                         "DHP peak v error in the first 2 s of each later segment: "
                         + ", ".join(f"{p:.3g}" for p in peaks)
-                        + f" m/s; adaptation steps: {later}"
+                        + f" m/s; steps from each peak until the errors stay small: {later}"
                     ),
                     "verdict": "reproduced" if ok else "not reproduced",
                     "why": reason,
