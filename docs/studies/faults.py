@@ -35,10 +35,9 @@ from antislip.metrics import rms
 from antislip.plant import PlantConfig
 from antislip.roads import road
 from antislip.tracking import (
-    VC_DHP,
     TrackingConfig,
-    VelocityControllerSpec,
     controller_by_name,
+    dhp_controller_spec,
     track,
 )
 
@@ -61,11 +60,7 @@ def main() -> None:
     for variant in VARIANTS:
         for fname, faults in FAULTS.items():
             for name in CONTROLLERS:
-                spec = (
-                    VelocityControllerSpec("dhp", VC_DHP, ctrl.settings.packed(), ctrl.state.copy())
-                    if name == "dhp"
-                    else controller_by_name(name)
-                )
+                spec = dhp_controller_spec(ctrl) if name == "dhp" else controller_by_name(name)
                 cfg = TrackingConfig(
                     plant=PlantConfig(variant=variant, road=road("road2")), faults=faults
                 )

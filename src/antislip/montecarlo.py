@@ -34,7 +34,12 @@ from antislip.io import check_writable_dir, save_figure, write_json, write_text
 from antislip.learn import STATUS_OK, simulation1
 from antislip.plant import PlantConfig
 from antislip.roads import FIVE_BAND_EDGES, five_band_field, road
-from antislip.tracking import VC_DHP, TrackingConfig, VelocityControllerSpec, controller_by_name
+from antislip.tracking import (
+    TrackingConfig,
+    VelocityControllerSpec,
+    controller_by_name,
+    dhp_controller_spec,
+)
 
 STUDIES = ("sim1", "sim2")
 CONTROLLERS = ("fuzzy", "pi", "dhp")
@@ -316,11 +321,7 @@ def simulation2_study(
     t0 = time.perf_counter()
     if "dhp" in controllers and dhp_start is None:
         dhp_start, _ = simulation1(seed=dhp_seed)
-    dspec = (
-        None
-        if dhp_start is None
-        else VelocityControllerSpec("dhp", VC_DHP, dhp_start.settings.packed(), dhp_start.state)
-    )
+    dspec = None if dhp_start is None else dhp_controller_spec(dhp_start)
     specs = _controllers(controllers, dspec)
     tcfg = TrackingConfig()
     # References: each controller x variant on road 1 (all rho = 1).

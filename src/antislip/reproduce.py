@@ -30,11 +30,10 @@ from antislip.params import VehicleParams
 from antislip.plant import PlantConfig
 from antislip.roads import road
 from antislip.tracking import (
-    VC_DHP,
     TrackingConfig,
     TrackingResult,
-    VelocityControllerSpec,
     controller_by_name,
+    dhp_controller_spec,
     track,
 )
 
@@ -70,10 +69,6 @@ class ReproduceConfig:
                 raise ValueError(f"unknown controller {c!r}; allowed: {', '.join(CONTROLLERS)}")
 
 
-def _dhp_spec(ctrl: DHPController) -> VelocityControllerSpec:
-    return VelocityControllerSpec("dhp", VC_DHP, ctrl.settings.packed(), ctrl.state.copy())
-
-
 def run_simulation2(
     ctrl: DHPController | None, cfg: ReproduceConfig, progress: Callable[[str], None]
 ) -> dict[str, dict[str, dict[str, TrackingResult]]]:
@@ -92,7 +87,7 @@ def run_simulation2(
                 if name == "dhp":
                     if ctrl is None:
                         raise ValueError("the dhp controller needs Simulation 1 or a weights file")
-                    spec = _dhp_spec(ctrl)
+                    spec = dhp_controller_spec(ctrl)
                 else:
                     spec = controller_by_name(name)
                 out[variant][name][rd] = track(spec, TrackingConfig(plant=plant))

@@ -171,9 +171,8 @@ def _run_track(scn: Scenario, out: Path) -> int:
     from antislip.io import save_figure, write_json, write_npz
     from antislip.metrics import segment_metrics, tracking_summary
     from antislip.tracking import (
-        VC_DHP,
         TrackingConfig,
-        VelocityControllerSpec,
+        dhp_controller_spec,
         fuzzy_controller,
         pi_controller,
         track,
@@ -182,7 +181,7 @@ def _run_track(scn: Scenario, out: Path) -> int:
     ctl = scn.controller or ControllerSpec()
     if ctl.name == "dhp":
         ctrl = _dhp_controller(scn)
-        spec = VelocityControllerSpec("dhp", VC_DHP, ctrl.settings.packed(), ctrl.state.copy())
+        spec = dhp_controller_spec(ctrl)
     elif ctl.name == "pi":
         spec = pi_controller(ctl.pi)
     else:

@@ -39,6 +39,7 @@ from antislip.closedloop import (
     plant_params_at,
     velocity_command,
 )
+from antislip.controller import DHPController
 from antislip.faults import NO_FAULTS, Faults
 from antislip.fuzzy import RuleBaseArrays
 from antislip.integrate import N_STATE, anti_slip_factors
@@ -215,6 +216,13 @@ def pi_controller(params: PIParams | None = None) -> VelocityControllerSpec:
 
     prm = params or DESIGNED_PI
     return VelocityControllerSpec("pi", VC_PI, prm.packed(), pi_initial_state())
+
+
+def dhp_controller_spec(controller: DHPController) -> VelocityControllerSpec:
+    """Spec of the adaptive critic starting from ``controller``'s weights (copied)."""
+    return VelocityControllerSpec(
+        "dhp", VC_DHP, controller.settings.packed(), controller.state.copy()
+    )
 
 
 def controller_by_name(name: str) -> VelocityControllerSpec:
@@ -404,6 +412,7 @@ __all__ = [
     "VC_PI",
     "VelocityControllerSpec",
     "controller_by_name",
+    "dhp_controller_spec",
     "fuzzy_controller",
     "pi_controller",
     "path_point",
