@@ -153,7 +153,7 @@ def run_one(
     # Settling of the action weights (learn.weights_settled_step, computed on line): a ring
     # of the last `rows + 1` samples; a window is judged when its last sample arrives.
     settle = task == TASK_SIM1 and code == VC_DHP
-    rows = SETTLE_WINDOW // dec
+    rows = max(1, SETTLE_WINDOW // dec)  # as learn.weights_settled_step
     ring = np.empty((rows + 1 if settle else 1, N_WEIGHTS))
     n_logged = 0
     last_bad = -1

@@ -309,11 +309,12 @@ class DHPController:
         for key in ("format", "version", "meta", "state", "checksum"):
             if key not in data:
                 raise ValueError(f"{path}: not an antislip weights file (no {key!r} entry)")
-        if str(data["format"]) != WEIGHTS_FORMAT:
-            raise ValueError(
-                f"{path}: not an antislip weights file (format {str(data['format'])!r})"
-            )
-        version = int(data["version"])
+        fmt, ver = data["format"], data["version"]
+        if fmt.shape != () or str(fmt) != WEIGHTS_FORMAT:
+            raise ValueError(f"{path}: not an antislip weights file (format entry {fmt!r})")
+        if ver.shape != () or ver.dtype.kind not in "iu":
+            raise ValueError(f"{path}: its version entry {ver!r} is not one integer")
+        version = int(ver)
         if version != WEIGHTS_VERSION:
             raise ValueError(
                 f"{path}: weights format version {version}; this antislip reads {WEIGHTS_VERSION}"

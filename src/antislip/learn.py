@@ -153,10 +153,11 @@ def weights_settled_step(
     """First logged step after which no weight moves more than ``tol`` in any later window.
 
     ``weights`` is (n_logged, n_weights) sampled at evenly spaced ``steps``. The range
-    (max - min) of every weight over each full window [t, t + window] is compared with
-    ``tol``; the answer is the first logged step after the last window that exceeded it, or
-    None if no full window starts there (not settled within the run). A record shorter
-    than one window is judged by its whole range.
+    (max - min) of every weight over each full window [t, t + window] (at least two
+    samples, however sparse the log) is compared with ``tol``; the answer is the first
+    logged step after the last window that exceeded it, or None if no full window starts
+    there (not settled within the run). A record shorter than one window is judged by its
+    whole range.
     """
     n = steps.shape[0]
     if n == 0:
@@ -164,7 +165,9 @@ def weights_settled_step(
     spacing = int(steps[1] - steps[0]) if n > 1 else 1
     if n > 1 and not np.all(np.diff(steps) == spacing):
         raise ValueError("weights_settled_step needs evenly spaced steps")
-    rows = window // spacing  # rows after t inside [t, t + window]
+    # Rows after t inside [t, t + window]; at least one, so that a window always compares two
+    # samples even when the log is sparser than the window.
+    rows = max(1, window // spacing)
     if n <= rows:
         ranges = np.ptp(weights, axis=0).max(keepdims=True)
     else:

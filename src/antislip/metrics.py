@@ -81,7 +81,7 @@ def adaptation_steps(
 def segment_metrics(result: Any, min_duration: float = MIN_SEGMENT) -> list[dict[str, Any]]:
     """Per segment of constant (rho_l, rho_r): span, RMS errors and adaptation time."""
     t = result.time
-    T = float(t[1] - t[0])
+    T = float(result.config["T"])  # not from the log: a diverged run may have one row
     ev = result.v - result.v_d
     ew = result.omega - result.omega_d
     out = []

@@ -45,6 +45,9 @@ PAPER_MAX_DISTANCE = {"fuzzy": 1.08, "dhp": 0.23}
 SETTLE_CLAIM_STEPS = 4000  # "weights converge after 3000 sampling times": allow up to 4000
 RATIO_CLAIM = 2.0  # "much smaller": DHP's max distance at most half the fuzzy one
 OMEGA_RESIDUAL_RATIO = 2.0  # fuzzy's late segment-1 |omega error| at least twice DHP's
+#: What a reproduction writes into its folder (an earlier run's copies are removed first).
+STALE_PATTERNS: tuple[str, ...] = ("metrics.json", "REPORT.md", "sim1", "sim1_*.png")
+STALE_PATTERNS += ("fig*_*.png", "pi_*.png", "fuzzy_*.png")
 DIE_OUT_STEPS = 200  # "dies out very soon": back within tolerance 2 s after the peak
 
 
@@ -282,8 +285,11 @@ def render_report(metrics: dict[str, Any]) -> str:
     lines = [
         "# Reproduction report: Lin, Chang and Yang, adaptive critic anti-slip control",
         "",
-        f"Simulation 1 seed {cfg['seed']}, {cfg['sim1_steps']} steps"
-        + (f", Simulation 2 from weights file {cfg['weights_file']}" if cfg["weights_file"] else "")
+        (
+            f"Simulation 1 skipped: Simulation 2 starts from weights file {cfg['weights_file']}"
+            if cfg["weights_file"]
+            else f"Simulation 1 seed {cfg['seed']}, {cfg['sim1_steps']} steps"
+        )
         + f"; DHP settings alpha = {cfg['settings']['alpha']:g}, eta = {cfg['settings']['eta']:g},"
         f" model {cfg['settings']['model']}. Distances: Hausdorff (path shape) in the headline,"
         " time-aligned beside it. Every verdict below is computed from `metrics.json` by"
@@ -383,7 +389,17 @@ def reproduce(
     try:
         sim1 = None
         if cfg.weights is not None:
-            ctrl: DHPController | None = DHPController.load(cfg.weights, params=cfg.params)
+            # The file gives the learned state; the learning goes on with cfg.settings, as
+            # for a scenario's controller.weights (one rule everywhere).
+            loaded = DHPController.load(cfg.weights, params=cfg.params)
+            if loaded.T != PlantConfig().T:
+                raise ValueError(
+                    f"{cfg.weights}: learned with T = {loaded.T:g} s; the reproduction samples"
+                    f" at T = {PlantConfig().T:g} s"
+                )
+            ctrl: DHPController | None = DHPController(
+                cfg.settings, cfg.params, loaded.T, loaded.seed, state=loaded.state
+            )
             say(f"simulation 1 skipped: DHP starts from {cfg.weights}")
         elif "dhp" in cfg.controllers:
             say(f"simulation 1: learning from scratch, seed {cfg.seed}, {cfg.sim1_steps} steps")
@@ -403,9 +419,14 @@ def reproduce(
         _figures(sim1, sim2, stage)
         write_json(stage / "metrics.json", metrics)
         write_text(stage / "REPORT.md", render_report(metrics))
-        # Move into place: metrics.json and REPORT.md last, so their presence means complete.
-        for old in ("metrics.json", "REPORT.md"):
-            (target / old).unlink(missing_ok=True)
+        # Move into place: metrics.json and REPORT.md last, so their presence means complete;
+        # first remove what an earlier reproduction left there, so nothing stale is mixed in.
+        for pattern in STALE_PATTERNS:
+            for stale in target.glob(pattern):
+                if stale.is_dir():
+                    shutil.rmtree(stale)
+                else:
+                    stale.unlink()
         last = ["metrics.json", "REPORT.md"]
         for item in sorted(stage.iterdir(), key=lambda p: p.name in last):
             dest = target / item.name

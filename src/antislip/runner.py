@@ -269,6 +269,13 @@ def _run_montecarlo(
     return 0
 
 
+#: Figures each kind writes into its folder (removed first, so none is left from a run before).
+_FIGURES = {
+    "simulate": ("path.png",),
+    "learn": ("tracking.png", "weights.png"),
+    "track": ("path.png", "v.png", "omega.png"),
+}
+
 _RUNNERS: dict[str, Callable[[Scenario, Path], int]] = {
     "simulate": _run_simulate,
     "learn": _run_learn,
@@ -288,6 +295,9 @@ def run_scenario(scenario: Scenario, *, quiet: bool = False, threads: int | None
     from antislip.io import check_writable_dir
 
     out = check_writable_dir(scenario.output)
+    # Figures are written only by a run that finishes: drop those of an earlier run here.
+    for name in _FIGURES.get(scenario.kind, ()):
+        (out / name).unlink(missing_ok=True)
     write_resolved(scenario, out)
     if scenario.kind == "montecarlo":
         if threads is not None:

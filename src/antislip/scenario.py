@@ -471,7 +471,7 @@ class Scenario:
                 ctl["name"] = c.name
             if c.name == "dhp" and c.weights is not None:
                 ctl["weights"] = rel(c.weights)
-            if self.kind == "track" and c.name == "dhp":
+            if self.kind == "track" and c.name == "dhp" and c.weights is None:
                 ctl["pretrain_steps"] = c.pretrain_steps
             if c.name == "dhp":
                 ctl["dhp"] = c.dhp.to_dict()
@@ -588,8 +588,9 @@ def parse_assignment(text: str) -> tuple[str, Any]:
 _EXCLUSIVE = (
     ("simulate", ("torque", "torque_steps", "torque_csv")),
     ("learn", ("steps", "duration")),
+    ("controller", ("weights", "pretrain_steps")),
 )
-_PATH_KEYS = ("controller.weights", "learn.commands", "simulate.torque_csv")
+_PATH_KEYS = ("controller.weights", "learn.commands", "simulate.torque_csv", "montecarlo.weights")
 
 
 def _apply_overrides(raw: dict[str, Any], overrides: Mapping[str, Any]) -> None:
@@ -745,7 +746,9 @@ def _montecarlo(t: _Table, base: Path) -> MonteCarloSpec:
     rho = t.get("rho_range", lambda k, v: rng(k, v, True), d.rho_range)
     if rho[1] > 1.0:
         raise _bad(t.key("rho_range"), list(rho), "must lie in (0, 1]")
-    weights = t.get("weights", lambda k, v: _path_in(base, k, v), None)
+    # Monte Carlo studies run the Table-1 robot at T = 0.01 s (PlantConfig's defaults).
+    plant = PlantConfig()
+    weights = _weights_file(t, base, plant.params, plant.T)
     return MonteCarloSpec(
         study=t.get("study", lambda k, v: _str(k, v, STUDIES), d.study),
         runs=t.get("runs", lambda k, v: _int(k, v, 1, 1_000_000), d.runs),
@@ -958,6 +961,23 @@ _DHP_CONVS: dict[str, Callable[[str, Any], Any]] = {
 }
 
 
+def _weights_file(t: _Table, base: Path, vehicle: VehicleParams, T: float) -> str | None:
+    """The table's ``weights`` path, checked now: readable, same vehicle, same T."""
+    weights: str | None = t.get("weights", lambda k, v: _path_in(base, k, v), None)
+    if weights is not None:
+        try:
+            loaded = DHPController.load(weights, params=vehicle)
+        except ValueError as exc:
+            raise _bad(t.key("weights"), t.data["weights"], str(exc)) from None
+        if loaded.T != T:
+            raise _bad(
+                t.key("weights"),
+                t.data["weights"],
+                f"learned with T = {loaded.T:g} s; this scenario samples at T = {T:g} s",
+            )
+    return weights
+
+
 def _controller(
     top: _Table, kind: str, base: Path, vehicle: VehicleParams, T: float
 ) -> ControllerSpec:
@@ -978,22 +998,11 @@ def _controller(
         DESIGNED_FUZZY,
         _all_num(FuzzyVelocityParams),
     )
-    weights = t.get("weights", lambda k, v: _path_in(base, k, v), None)
-    if weights is not None:
-        try:
-            loaded = DHPController.load(weights, params=vehicle)
-        except ValueError as exc:
-            raise _bad("controller.weights", t.data["weights"], str(exc)) from None
-        if loaded.T != T:
-            raise _bad(
-                "controller.weights",
-                t.data["weights"],
-                f"learned with T = {loaded.T:g} s; this scenario samples at T = {T:g} s",
-            )
-    if t.has("pretrain_steps") and weights is not None:
-        raise ValueError("controller.pretrain_steps and controller.weights: give only one")
+    weights = _weights_file(t, base, vehicle, T)
     pre_default = 10_000 if weights is None else 0
     pretrain = t.get("pretrain_steps", lambda k, v: _int(k, v, 0, MAX_STEPS), pre_default)
+    if pretrain > 0 and weights is not None:
+        raise ValueError("controller.pretrain_steps and controller.weights: give only one")
     return ControllerSpec(name, weights, pretrain if kind == "track" else 0, dhp, pi, fuzzy)
 
 
