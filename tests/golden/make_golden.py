@@ -106,7 +106,8 @@ def cases() -> dict[str, tuple[list[str], dict[str, str]]]:
     return {
         "simulate": (
             ["simulate", "--road", "road2", "--variant", "traction", "--torque", "2,2.5",
-             "--duration", "6", "--friction", "0.05", "--disturbance", "1,0.3", "--seed", "2", "--out", "{out}"],
+             "--duration", "6", "--friction", "0.05", "--disturbance", "1,0.3", "--seed", "2",
+             "--out", "{out}"],
             {},
         ),
         "simulate_steps": (
