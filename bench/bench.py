@@ -31,8 +31,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from purepy import pure_python  # noqa: E402
 
 import antislip  # noqa: E402
-from antislip.integrate import simulate_open_loop  # noqa: E402
-from antislip.params import VehicleParams, variant_code  # noqa: E402
+from antislip.model.integrate import simulate_open_loop  # noqa: E402
+from antislip.model.params import VehicleParams, variant_code  # noqa: E402
 
 REPEATS = 5
 

@@ -36,16 +36,21 @@ sys.path.insert(0, str(HERE.parent / "tests"))
 
 from bench import machine_report  # noqa: E402
 
-from antislip.baselines import fuzzy_rule_base  # noqa: E402
-from antislip.batch import simulation1_batch  # noqa: E402
-from antislip.controller import DHPController  # noqa: E402
-from antislip.dhp import S_COV, S_THETA, S_WA, S_WC, S_WV  # noqa: E402
-from antislip.faults import NO_FAULTS  # noqa: E402
-from antislip.integrate import plant_step  # noqa: E402
-from antislip.learn import N_LOG, STATUS_OK, simulation1_commands, velocity_learning_loop  # noqa: E402
-from antislip.networks import N_WEIGHTS  # noqa: E402
-from antislip.plant import PlantConfig  # noqa: E402
-from antislip.vehicle_model import N_THETA  # noqa: E402
+from antislip.control.baselines import fuzzy_rule_base  # noqa: E402
+from antislip.control.dhp import S_COV, S_THETA, S_WA, S_WC, S_WV  # noqa: E402
+from antislip.control.dhp_controller import DHPController  # noqa: E402
+from antislip.control.networks import N_WEIGHTS  # noqa: E402
+from antislip.control.vehicle_model import N_THETA  # noqa: E402
+from antislip.experiments.batch import simulation1_batch  # noqa: E402
+from antislip.experiments.learning import (  # noqa: E402
+    N_LOG,
+    STATUS_OK,
+    simulation1_commands,
+    velocity_learning_loop,
+)
+from antislip.loops.faults import NO_FAULTS  # noqa: E402
+from antislip.model.integrate import plant_step  # noqa: E402
+from antislip.model.plant import PlantConfig  # noqa: E402
 from dhp_oracle import from_state  # noqa: E402
 
 TARGETS = {
@@ -167,7 +172,7 @@ def controller_call(calls: int, repeats: int) -> None:
 
 
 def _antislip(args: list[str], env: dict[str, str]) -> float:
-    exe = [sys.executable, "-m", "antislip.cli", *args]
+    exe = [sys.executable, "-m", "antislip.app.cli", *args]
     t0 = time.perf_counter()
     subprocess.run(exe, env=env, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     return time.perf_counter() - t0
@@ -190,7 +195,7 @@ def reproduce_cold_warm(repeats: int) -> None:
 def montecarlo_memory(runs: int, steps: int) -> None:
     code = (
         "import resource, sys, tempfile\n"
-        "from antislip.cli import main\n"
+        "from antislip.app.cli import main\n"
         "with tempfile.TemporaryDirectory() as d:\n"
         f"    rc = main(['montecarlo', '--runs', '{runs}', '--steps', '{steps}', '--quiet',"
         " '--out', d])\n"

@@ -12,7 +12,7 @@ into several modules work. The original module globals are never modified.
 
 Example
 -------
->>> from antislip.integrate import simulate_open_loop
+>>> from antislip.model.integrate import simulate_open_loop
 >>> slow = pure_python(simulate_open_loop)   # doctest: +SKIP
 >>> slow(s0, torques, dist, p, 0, field, 0.01, 2)  # same result, interpreted  # doctest: +SKIP
 """

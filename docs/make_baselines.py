@@ -14,12 +14,15 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from antislip import baseline_design as bd
-from antislip.baselines import FuzzyVelocityParams, PIParams, fuzzy_initial_state, pi_initial_state
-from antislip.path import PathParams, reference_series
-from antislip.plant import PlantConfig
-from antislip.roads import road
-from antislip.tracking import (
+from antislip.control.baselines import (
+    FuzzyVelocityParams,
+    PIParams,
+    fuzzy_initial_state,
+    pi_initial_state,
+)
+from antislip.control.path import PathParams, reference_series
+from antislip.experiments import baseline_design as bd
+from antislip.experiments.tracking import (
     L_OMEGA,
     L_T,
     L_TL,
@@ -32,6 +35,8 @@ from antislip.tracking import (
     track,
     velocity_response,
 )  # fmt: skip
+from antislip.model.plant import PlantConfig
+from antislip.model.roads import road
 
 FIG = Path(__file__).parent / "figures"
 

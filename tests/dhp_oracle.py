@@ -1,7 +1,7 @@
 """A slow, obvious reference of the DHP adaptive critic (Section 3), used by the tests as an oracle.
 
-Written from the paper's equations, not from ``antislip.dhp``: nothing here calls the compiled
-kernels or mirrors their hand-coded backpropagation. Every partial derivative that eqs.
+Written from the paper's equations, not from ``antislip.control.dhp``: nothing here calls the
+compiled kernels or mirrors their hand-coded backpropagation. Every partial derivative that eqs.
 (34)-(37) need is taken by *complex-step differentiation* of a plain forward function,
 
     df/dx_k = Im f(x + i h e_k) / h,    h = 1e-30,
@@ -11,10 +11,11 @@ chain-rule sums of (34) and (35) are formed term by term exactly as printed, fro
 independently computed "critic output", "model output" and action-network partials.
 
 What is taken from the package is only its documented *interfaces*: the flat weight layout of
-``antislip.networks`` (W1 row-major, B1, W2 row-major, B2), the documented parameterisation of
-the vehicle model (theta rows (a_l, a_r, a_c, a_0) and (c_l, c_r, c_c, c_0)), and the settings
-record ``DHPSettings``. The nominal model parameters are derived here from eqs. (4), (14),
-(16) and (21) at rho = 1 with one Euler step; the RLS update is the textbook one.
+``antislip.control.networks`` (W1 row-major, B1, W2 row-major, B2), the documented
+parameterisation of the vehicle model (theta rows (a_l, a_r, a_c, a_0) and (c_l, c_r, c_c,
+c_0)), and the settings record ``DHPSettings``. The nominal model parameters are derived
+here from eqs. (4), (14), (16) and (21) at rho = 1 with one Euler step; the RLS update is
+the textbook one.
 """
 
 from __future__ import annotations
@@ -24,8 +25,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from antislip.controller import DHPSettings
-from antislip.params import VehicleParams
+from antislip.control.dhp_controller import DHPSettings
+from antislip.model.params import VehicleParams
 
 N_IN, N_HIDDEN, N_OUT = 4, 3, 2
 N_WEIGHTS = N_HIDDEN * N_IN + N_HIDDEN + N_OUT * N_HIDDEN + N_OUT
@@ -200,7 +201,7 @@ class OracleDHP:
                     dJ1_dRs += lam_next[k] * dR1_du[k, j] * du_dR[j, s]
             target[s] = dU_dR[s] + st.gamma * dJ1_dRs
 
-        # step 6: eq. (34); U(t) does not depend on u(t) (PAPER-NOTES), so dU/du_j = 0
+        # step 6: eq. (34); U(t) does not depend on u(t) (reading-decisions.md), so dU/du_j = 0
         dJ_du = np.zeros(2)
         for j in range(2):
             dJ1_duj = sum(lam_next[s] * dR1_du[s, j] for s in range(2))

@@ -5,7 +5,7 @@ numerically from the full-order matrices of eqs. (10)-(12) by the reduction of S
 
     M_bar = Z' M Z,    C_bar = Z' (M Z_dot + C Z),    B_bar = Z' B,
 
-so the closed forms (14)-(16), (21) coded in ``antislip.slip`` are checked, not copied. The
+so the closed forms (14)-(16), (21) coded in ``antislip.model.slip`` are checked, not copied. The
 only package code used is the anti-slip field itself (``AntiSlipField``), which has its own
 tests against exact zone values and finite differences.
 """
@@ -17,8 +17,8 @@ from collections.abc import Callable
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from antislip.params import VehicleParams
-from antislip.roads import AntiSlipField
+from antislip.model.params import VehicleParams
+from antislip.model.roads import AntiSlipField
 
 RTOL = 1e-11
 ATOL = 1e-11
@@ -112,7 +112,7 @@ def reduced_matrices(
     if variant == "paper":
         b_bar = z.T @ full_input(theta, rho_l, rho_r, p)
     elif variant == "traction":
-        # PAPER-NOTES: only rho of each wheel's push reaches the ground.
+        # reading-decisions.md: only rho of each wheel's push reaches the ground.
         b_bar = (2.0 / p.r) * np.array([[rho_l, rho_r], [-p.b * rho_l, p.b * rho_r]])
     else:
         raise AssertionError(variant)

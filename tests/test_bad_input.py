@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 import antislip
-from antislip import plant
-from antislip.params import VehicleParams
-from antislip.roads import AntiSlipField, Polygon, Rectangle, five_band_field, parse_road
-from antislip.slip import accelerations
+from antislip.model import plant
+from antislip.model.params import VehicleParams
+from antislip.model.roads import AntiSlipField, Polygon, Rectangle, five_band_field, parse_road
+from antislip.model.slip import accelerations
 
 NAN = float("nan")
 INF = float("inf")

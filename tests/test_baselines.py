@@ -5,8 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from antislip.baseline_design import DESIGNED_FUZZY, DESIGNED_PI
-from antislip.baselines import (
+from antislip.control.baselines import (
     PI_STATE_IV,
     PI_STATE_IW,
     FuzzyVelocityController,
@@ -16,7 +15,8 @@ from antislip.baselines import (
     allocate_torques,
     fuzzy_rule_base,
 )
-from antislip.posture import PostureParams, posture
+from antislip.control.gains import DESIGNED_FUZZY, DESIGNED_PI
+from antislip.control.posture import PostureParams, posture
 
 TAU = 30.0
 

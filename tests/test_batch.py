@@ -7,24 +7,24 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from antislip.batch import (
+from antislip.control.dhp_controller import DHPController, DHPSettings
+from antislip.experiments.batch import (
     BatchRun,
     dhp_controller,
     run_batch,
     simulation1_batch,
 )
-from antislip.controller import DHPController, DHPSettings
-from antislip.learn import STATUS_OK, run_learning, simulation1, simulation1_commands
-from antislip.metrics import time_aligned_distance, tracking_summary
-from antislip.plant import PlantConfig
-from antislip.roads import five_band_field, road
-from antislip.tracking import (
+from antislip.experiments.learning import STATUS_OK, run_learning, simulation1, simulation1_commands
+from antislip.experiments.metrics import time_aligned_distance, tracking_summary
+from antislip.experiments.tracking import (
     VC_DHP,
     TrackingConfig,
     VelocityControllerSpec,
     controller_by_name,
     track,
 )
+from antislip.model.plant import PlantConfig
+from antislip.model.roads import five_band_field, road
 
 STEPS = 3500  # past SETTLE_FROM, so the "after learning" metrics exist
 

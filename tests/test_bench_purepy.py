@@ -11,8 +11,8 @@ import numpy as np
 from numpy.testing import assert_allclose
 
 import antislip
-from antislip.integrate import anti_slip_factors, simulate_open_loop
-from antislip.params import VehicleParams
+from antislip.model.integrate import anti_slip_factors, simulate_open_loop
+from antislip.model.params import VehicleParams
 
 
 def _load_purepy() -> ModuleType:
@@ -50,7 +50,7 @@ def test_rebuild_contains_no_dispatcher() -> None:
     assert not any(purepy.is_dispatcher(v) for v in reached)
     assert sum(isinstance(v, FunctionType) for v in reached) >= 5  # the call tree was rebuilt
     # the package itself is untouched
-    assert purepy.is_dispatcher(antislip.integrate.plant_step)
+    assert purepy.is_dispatcher(antislip.model.integrate.plant_step)
 
 
 def test_rebuild_computes_the_same() -> None:

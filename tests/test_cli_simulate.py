@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import antislip
-from antislip.cli import main
+from antislip.app.cli import main
 from antislip.io import read_npz
 
 RUN_KEYS = {

@@ -14,12 +14,12 @@ import numpy as np
 import pytest
 from numpy.testing import assert_array_equal
 
-from antislip.controller import WEIGHTS_VERSION, DHPController, DHPSettings
-from antislip.dhp import N_STATE
-from antislip.learn import simulation1_commands
-from antislip.networks import N_WEIGHTS
-from antislip.params import VehicleParams
-from antislip.vehicle_model import nominal_theta
+from antislip.control.dhp import N_STATE
+from antislip.control.dhp_controller import WEIGHTS_VERSION, DHPController, DHPSettings
+from antislip.control.networks import N_WEIGHTS
+from antislip.control.vehicle_model import nominal_theta
+from antislip.experiments.learning import simulation1_commands
+from antislip.model.params import VehicleParams
 
 NAN = float("nan")
 INF = float("inf")
@@ -278,7 +278,7 @@ def test_weights_file_records_network_shapes_and_refuses_others(tmp_path: Path) 
 
     import numpy as np
 
-    from antislip.controller import NETWORK_SHAPES
+    from antislip.control.dhp_controller import NETWORK_SHAPES
     from antislip.io import read_npz, write_npz
 
     path = tmp_path / "w.npz"

@@ -15,7 +15,7 @@ EXAMPLES = ROOT / "examples"
 
 def _run(tmp_path: Path, name: str, *sets: str) -> Path:
     out = tmp_path / name
-    cmd = [sys.executable, "-m", "antislip.cli", "run", str(EXAMPLES / "sim2_road2.toml")]
+    cmd = [sys.executable, "-m", "antislip.app.cli", "run", str(EXAMPLES / "sim2_road2.toml")]
     for s in (*sets, f"output.folder={str(out)!r}"):
         cmd += ["--set", s]
     env = {**os.environ, "MPLBACKEND": "Agg"}

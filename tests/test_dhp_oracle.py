@@ -7,7 +7,7 @@ fixed and the on-line model, gamma = 1 and gamma < 1. Two drivers are checked: t
 object (``DHPController.step``) and the compiled closed loop (``run_learning``).
 
 The oracle has teeth: a variant that evaluates the critic at R(t) instead of the predicted
-R(t+1) (the known bug of PAPER-NOTES) drifts away from the package by many orders of
+R(t+1) (the known bug of reading-decisions.md) drifts away from the package by many orders of
 magnitude more than the tolerance, while the correct oracle stays within it.
 """
 
@@ -19,12 +19,12 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from antislip.controller import DHPController, DHPSettings
-from antislip.integrate import plant_step
-from antislip.learn import run_learning, simulation1_commands
-from antislip.params import VehicleParams
-from antislip.plant import PlantConfig
-from antislip.roads import constant_field
+from antislip.control.dhp_controller import DHPController, DHPSettings
+from antislip.experiments.learning import run_learning, simulation1_commands
+from antislip.model.integrate import plant_step
+from antislip.model.params import VehicleParams
+from antislip.model.plant import PlantConfig
+from antislip.model.roads import constant_field
 from dhp_oracle import OracleDHP, from_state
 
 T = 0.01

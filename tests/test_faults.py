@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from antislip.faults import Faults, actuate
-from antislip.params import P_CAP_L, P_CAP_R, VehicleParams
+from antislip.loops.faults import Faults, actuate
+from antislip.model.params import P_CAP_L, P_CAP_R, VehicleParams
 
 
 def test_no_faults_change_nothing() -> None:
@@ -68,16 +68,16 @@ def test_bad_faults_are_named(kwargs: dict, needle: str) -> None:
 
 
 # -- faults inside the closed loops ------------------------------------------------------------
-from antislip.controller import DHPController, DHPSettings  # noqa: E402
-from antislip.learn import run_learning, simulation1_commands  # noqa: E402
-from antislip.plant import PlantConfig  # noqa: E402
-from antislip.roads import road  # noqa: E402
-from antislip.tracking import (  # noqa: E402
+from antislip.control.dhp_controller import DHPController, DHPSettings  # noqa: E402
+from antislip.experiments.learning import run_learning, simulation1_commands  # noqa: E402
+from antislip.experiments.tracking import (  # noqa: E402
     VC_DHP,
     TrackingConfig,
     VelocityControllerSpec,
     track,
 )
+from antislip.model.plant import PlantConfig  # noqa: E402
+from antislip.model.roads import road  # noqa: E402
 
 
 def test_no_faults_leave_a_tracking_run_as_it_was() -> None:
@@ -119,10 +119,10 @@ def test_noise_is_seen_by_the_controller_only_and_is_seeded() -> None:
 
 
 def test_closed_loop_step_measures_with_noise_and_steps_the_true_state() -> None:
-    from antislip.baselines import pi_initial_state
-    from antislip.closedloop import VC_PI, closed_loop_step, velocity_command
-    from antislip.integrate import plant_step
-    from antislip.tracking import fuzzy_rule_base, pi_controller
+    from antislip.control.baselines import pi_initial_state
+    from antislip.experiments.tracking import fuzzy_rule_base, pi_controller
+    from antislip.loops.step import VC_PI, closed_loop_step, velocity_command
+    from antislip.model.integrate import plant_step
 
     spec = pi_controller()
     rb = fuzzy_rule_base().arrays

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from antislip.fuzzy import (
+from antislip.control.fuzzy import (
     RuleBase,
     mamdani_infer,
     single_input_rule_base,

@@ -11,18 +11,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from antislip import cli
-from antislip.controller import DHPController, DHPSettings
-from antislip.io import read_npz
-from antislip.learn import (
+from antislip.app import cli
+from antislip.control.dhp_controller import DHPController, DHPSettings
+from antislip.experiments.learning import (
     LOG_NAMES,
     run_learning,
     simulation1,
     simulation1_commands,
     weights_settled_step,
 )
-from antislip.params import VehicleParams
-from antislip.plant import PlantConfig
+from antislip.io import read_npz
+from antislip.model.params import VehicleParams
+from antislip.model.plant import PlantConfig
 
 T = 0.01
 ANTISLIP = Path(sys.executable).with_name("antislip")

@@ -9,10 +9,10 @@ import json
 import numpy as np
 import pytest
 
-from antislip.batch import simulation1_batch
-from antislip.cli import main
-from antislip.learn import simulation1
-from antislip.montecarlo import (
+from antislip.app.cli import main
+from antislip.experiments.batch import simulation1_batch
+from antislip.experiments.learning import simulation1
+from antislip.experiments.montecarlo import (
     ProgressBar,
     random_road,
     simulation1_study,

@@ -14,7 +14,14 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from antislip.networks import N_IN, N_OUT, N_WEIGHTS, evaluate, init_weights, output_jacobians
+from antislip.control.networks import (
+    N_IN,
+    N_OUT,
+    N_WEIGHTS,
+    evaluate,
+    init_weights,
+    output_jacobians,
+)
 from dhp_oracle import mlp
 
 GAINS = {"action (30 tanh)": 30.0, "verification (linear)": 0.0}

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from antislip.path import PathParams, path_point, reference, reference_series
+from antislip.control.path import PathParams, path_point, reference, reference_series
 
 
 def test_corner_and_end_points() -> None:

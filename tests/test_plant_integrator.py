@@ -13,10 +13,10 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 import antislip
-from antislip import plant
-from antislip.integrate import plant_step, simulate_open_loop
-from antislip.params import VehicleParams
-from antislip.roads import FIVE_BAND_EDGES
+from antislip.model import plant
+from antislip.model.integrate import plant_step, simulate_open_loop
+from antislip.model.params import VehicleParams
+from antislip.model.roads import FIVE_BAND_EDGES
 from oracle_slip import reference_trajectory, reference_trajectory_bands
 
 T = 0.01

@@ -9,11 +9,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from antislip import cli
-from antislip.controller import DHPController, DHPSettings
+from antislip.app import cli
+from antislip.app.scenario import load_scenario
+from antislip.control.dhp_controller import DHPController, DHPSettings
+from antislip.experiments.learning import weights_settled_step
 from antislip.io import read_npz, write_npz, write_text
-from antislip.learn import weights_settled_step
-from antislip.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
@@ -135,7 +135,7 @@ def test_a_reused_folder_keeps_nothing_from_the_run_before(
     rep.mkdir()
     (rep / "fig6_trajectories_fuzzy_traction.png").write_bytes(b"old")
     (rep / "keep.txt").write_text("not ours")
-    from antislip.reproduce import ReproduceConfig, reproduce
+    from antislip.experiments.reproduce import ReproduceConfig, reproduce
 
     reproduce(rep, ReproduceConfig(sim1_steps=200, variants=("paper",)), progress=lambda _: None)
     assert not (rep / "fig6_trajectories_fuzzy_traction.png").exists()

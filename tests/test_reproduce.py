@@ -10,11 +10,11 @@ from typing import Any
 import numpy as np
 import pytest
 
-from antislip import reproduce as rep
-from antislip.cli import main
-from antislip.controller import DHPController
+from antislip.app.cli import main
+from antislip.control.dhp_controller import DHPController
+from antislip.experiments import reproduce as rep
 from antislip.io import read_npz
-from antislip.params import VehicleParams
+from antislip.model.params import VehicleParams
 
 PAPER_ROAD2 = [(0.6, 1.0), (0.6, 0.6), (1.0, 1.0), (0.6, 0.6), (1.0, 1.0)]
 PAPER_ROAD3 = [(1.0, 0.6), (1.0, 1.0), (0.6, 0.6), (1.0, 1.0), (0.6, 0.6)]

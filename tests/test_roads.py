@@ -9,8 +9,8 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 import antislip
-from antislip.integrate import anti_slip_factors
-from antislip.roads import (
+from antislip.model.integrate import anti_slip_factors
+from antislip.model.roads import (
     FIVE_BAND_EDGES,
     ROAD_ZONE_VALUES,
     AntiSlipField,
@@ -25,7 +25,7 @@ P = antislip.VehicleParams().packed()
 xs = st.floats(min_value=-1e6, max_value=1e6)
 
 # The zone a y coordinate belongs to: zone 1 y < 0, 2: 0 <= y < 1.5, 3: 1.5 <= y < 4,
-# 4: 4 <= y < 7, 5: y >= 7 (PAPER-NOTES), written out rather than computed from the edges.
+# 4: 4 <= y < 7, 5: y >= 7 (reading-decisions.md), written out rather than computed from the edges.
 ZONE_PROBES = [
     (-1e9, 1),
     (-1.0, 1),
@@ -233,7 +233,7 @@ def test_rate_terms_match_finite_differences(
 
 
 def test_rate_terms_vanish_on_hard_edges() -> None:
-    # PAPER-NOTES: at hard zone boundaries the d/dt(1/rho) impulses are dropped.
+    # reading-decisions.md: at hard zone boundaries the d/dt(1/rho) impulses are dropped.
     arrays = antislip.road("road2").arrays
     for y in (-0.265, 0.0, 1.5, 1.5 - 0.265):
         rl, rr, dil, dir_ = anti_slip_factors(0.0, y, 1.2, 1.0, 0.5, P, arrays)
@@ -244,7 +244,7 @@ def test_rate_terms_vanish_on_hard_edges() -> None:
 def test_smoothed_band_edges_blend_between_their_two_neighbours(name: str) -> None:
     # Each band edge is blended once, so the field is the midpoint of the two zone values
     # exactly on the edge and the zone value itself half a blend width away.
-    from antislip.roads import FIVE_BAND_EDGES, ROAD_ZONE_VALUES
+    from antislip.model.roads import FIVE_BAND_EDGES, ROAD_ZONE_VALUES
 
     width = 0.4
     f = antislip.road(name, smoothing=width)

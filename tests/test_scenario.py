@@ -19,19 +19,19 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from antislip import cli
-from antislip.controller import DHPController, DHPSettings
-from antislip.faults import Faults
-from antislip.io import read_npz
-from antislip.params import VehicleParams
-from antislip.reproduce import ReproduceConfig
-from antislip.scenario import (
+from antislip.app import cli
+from antislip.app.scenario import (
     KINDS,
     Scenario,
     dumps_toml,
     load_scenario,
     parse_assignment,
 )
+from antislip.control.dhp_controller import DHPController, DHPSettings
+from antislip.experiments.reproduce import ReproduceConfig
+from antislip.io import read_npz
+from antislip.loops.faults import Faults
+from antislip.model.params import VehicleParams
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"

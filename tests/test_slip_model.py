@@ -9,10 +9,10 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
 
 import antislip
-from antislip import plant
-from antislip.params import VehicleParams, variant_code
-from antislip.roads import AntiSlipField, Polygon, Rectangle, wheel_contacts
-from antislip.slip import (
+from antislip.model import plant
+from antislip.model.params import VehicleParams, variant_code
+from antislip.model.roads import AntiSlipField, Polygon, Rectangle, wheel_contacts
+from antislip.model.slip import (
     accelerations,
     coriolis_matrix,
     input_matrix,
@@ -38,7 +38,7 @@ def _mat(t: tuple[float, float, float, float]) -> np.ndarray:
 
 
 def test_m_and_i_convention() -> None:
-    # PAPER-NOTES: m = m_c + 2 m_w, I = I_c + m_c d^2 + 2 m_w b^2 + 2 I_m, from Table 1.
+    # reading-decisions.md: m = m_c + 2 m_w, I = I_c + m_c d^2 + 2 m_w b^2 + 2 I_m, from Table 1.
     assert PARAMS.m == pytest.approx(120.0, rel=1e-15)
     assert PARAMS.I == pytest.approx(1.057 + 110 * 0.01 + 10 * 0.265**2 + 0.004, rel=1e-15)
     assert (PARAMS.b, PARAMS.d, PARAMS.r, PARAMS.w_c) == (0.265, 0.1, 0.125, 0.8)

@@ -5,15 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from antislip.plant import PlantConfig
-from antislip.roads import road
-from antislip.tracking import (
+from antislip.experiments.tracking import (
     LOG_COLUMNS,
     VC_DHP,
     TrackingConfig,
     VelocityControllerSpec,
     track,
 )
+from antislip.model.plant import PlantConfig
+from antislip.model.roads import road
 
 ROAD2 = [(0.6, 1.0), (0.6, 0.6), (1.0, 1.0), (0.6, 0.6), (1.0, 1.0)]
 ROAD3 = [(1.0, 0.6), (1.0, 1.0), (0.6, 0.6), (1.0, 1.0), (0.6, 0.6)]
@@ -42,9 +42,9 @@ def test_log_layout_and_determinism() -> None:
 def test_dhp_in_the_velocity_loop_is_the_learning_loop() -> None:
     # Code 0 dispatches to the adaptive critic, learning on: following the same commands it
     # must do exactly what the Simulation-1 kernel does with the same controller state.
-    from antislip.controller import DHPController
-    from antislip.learn import run_learning, simulation1_commands
-    from antislip.tracking import velocity_response
+    from antislip.control.dhp_controller import DHPController
+    from antislip.experiments.learning import run_learning, simulation1_commands
+    from antislip.experiments.tracking import velocity_response
 
     cmd = simulation1_commands(800)
     ctrl = DHPController(seed=5)

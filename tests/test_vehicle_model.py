@@ -1,8 +1,8 @@
 """The DHP vehicle model (Section 3.1): its Jacobians, its nominal values and its RLS update.
 
-The module docstring of ``antislip.vehicle_model`` claims the nominal model *is* one Euler
+The module docstring of ``antislip.control.vehicle_model`` claims the nominal model *is* one Euler
 step of the no-slip model (eq. (4) at rho = 1): so it must equal ``R + T dR/dt`` from
-``antislip.slip.accelerations`` to rounding, and differ from the exact sampled flow by
+``antislip.model.slip.accelerations`` to rounding, and differ from the exact sampled flow by
 O(T^2) (local error of Euler), which is checked by halving T.
 """
 
@@ -13,11 +13,11 @@ import pytest
 from numpy.testing import assert_allclose
 
 import dhp_oracle
-from antislip.integrate import plant_step
-from antislip.params import VehicleParams
-from antislip.roads import constant_field
-from antislip.slip import accelerations
-from antislip.vehicle_model import nominal_theta, predict, rls_update
+from antislip.control.vehicle_model import nominal_theta, predict, rls_update
+from antislip.model.integrate import plant_step
+from antislip.model.params import VehicleParams
+from antislip.model.roads import constant_field
+from antislip.model.slip import accelerations
 
 H = 1e-5
 POINTS = [  # (v, omega, tau_l, tau_r)

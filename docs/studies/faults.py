@@ -10,7 +10,7 @@ Faults, one at a time:
 * weak actuator: the left motor delivers half the commanded torque;
 * lost grip: from t = 5 s (on the first straight) the right wheel's anti-slip factor is 0.2.
 
-"Stable" means the run did not diverge (antislip.closedloop.diverged) and the axle centre
+"Stable" means the run did not diverge (antislip.loops.step.diverged) and the axle centre
 stayed within 1 m of the reference path throughout. (A first version also asked for the robot
 to end within 0.5 m of the path's end; that mixed accuracy into stability, since the adaptive
 critic ends about 0.9 m off even without a fault, so the end error is now its own column.)
@@ -28,18 +28,18 @@ from pathlib import Path
 import numpy as np
 
 import antislip
-from antislip.faults import Faults
-from antislip.io import write_text
-from antislip.learn import simulation1
-from antislip.metrics import rms
-from antislip.plant import PlantConfig
-from antislip.roads import road
-from antislip.tracking import (
+from antislip.experiments.learning import simulation1
+from antislip.experiments.metrics import rms
+from antislip.experiments.tracking import (
     TrackingConfig,
     controller_by_name,
     dhp_controller_spec,
     track,
 )
+from antislip.io import write_text
+from antislip.loops.faults import Faults
+from antislip.model.plant import PlantConfig
+from antislip.model.roads import road
 
 FAULTS = {
     "none": Faults(),
@@ -86,8 +86,9 @@ def main() -> None:
     lines = [
         "# Faults: how each velocity controller copes",
         "",
-        "Every fault of `antislip.faults`, one at a time, for each velocity controller, on the",
-        "left-turn path over road 2 (`docs/studies/faults.py` states the setup and the faults;",
+        "Every fault of `antislip.loops.faults`, one at a time, for each velocity controller,",
+        "on the left-turn path over road 2 (`docs/studies/faults.py` states the setup and the",
+        "faults;",
         "it was fixed before the run). Errors are RMS over the whole run against the posture",
         "controller's commands; the path deviation is the largest distance of the axle centre",
         "from the reference path, the end error the distance from the path's end point when the",

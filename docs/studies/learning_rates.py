@@ -23,10 +23,10 @@ from pathlib import Path
 import numpy as np
 
 import antislip
-from antislip.batch import simulation1_batch
-from antislip.controller import DHPSettings
+from antislip.control.dhp_controller import DHPSettings
+from antislip.experiments.batch import simulation1_batch
 from antislip.io import write_text
-from antislip.plant import PlantConfig
+from antislip.model.plant import PlantConfig
 
 ALPHAS = (0.001, 0.003, 0.01, 0.03, 0.1, 0.3)
 ETAS = (0.001, 0.003, 0.01, 0.03, 0.1)

@@ -5,11 +5,17 @@ control of wheeled autonomous robot": the slip model (Section 2), the DHP veloci
 (Section 3) and the simulations of Section 4.
 """
 
-from antislip.params import VehicleParams
-from antislip.plant import PlantConfig, Trajectory, simulate
-from antislip.roads import AntiSlipField, Polygon, Rectangle, constant_field, five_band_field, road
-
-__version__ = "0.1.0"
+from antislip._version import __version__
+from antislip.model.params import VehicleParams
+from antislip.model.plant import PlantConfig, Trajectory, simulate
+from antislip.model.roads import (
+    AntiSlipField,
+    Polygon,
+    Rectangle,
+    constant_field,
+    five_band_field,
+    road,
+)
 
 __all__ = [
     "AntiSlipField",

@@ -7,15 +7,17 @@ from collections.abc import Iterable
 
 import numpy as np
 
+from antislip.errors import AntislipInputError
+
 
 def finite(name: str, value: float) -> float:
     """Return ``value`` as a float, or raise if it is not a finite real number."""
     try:
         x = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} = {value!r} is not a number") from None
+        raise AntislipInputError(f"{name} = {value!r} is not a number") from None
     if not math.isfinite(x):
-        raise ValueError(f"{name} = {x} is not finite; a finite number is required")
+        raise AntislipInputError(f"{name} = {x} is not finite; a finite number is required")
     return x
 
 
@@ -23,7 +25,7 @@ def positive(name: str, value: float) -> float:
     """Return ``value`` as a float, or raise unless it is finite and > 0."""
     x = finite(name, value)
     if x <= 0.0:
-        raise ValueError(f"{name} = {x} must be > 0")
+        raise AntislipInputError(f"{name} = {x} must be > 0")
     return x
 
 
@@ -31,7 +33,7 @@ def non_negative(name: str, value: float) -> float:
     """Return ``value`` as a float, or raise unless it is finite and >= 0."""
     x = finite(name, value)
     if x < 0.0:
-        raise ValueError(f"{name} = {x} must be >= 0")
+        raise AntislipInputError(f"{name} = {x} must be >= 0")
     return x
 
 
@@ -39,16 +41,18 @@ def anti_slip_factor(name: str, value: float) -> float:
     """Return ``value`` as a float, or raise unless it lies in (0, 1] (Section 2.2)."""
     x = finite(name, value)
     if not 0.0 < x <= 1.0:
-        raise ValueError(f"{name} = {x} is outside (0, 1]; an anti-slip factor must lie in (0, 1]")
+        raise AntislipInputError(
+            f"{name} = {x} is outside (0, 1]; an anti-slip factor must lie in (0, 1]"
+        )
     return x
 
 
 def positive_int(name: str, value: int) -> int:
     """Return ``value`` as an int, or raise unless it is an integer >= 1."""
     if isinstance(value, bool) or not isinstance(value, int | np.integer):
-        raise ValueError(f"{name} = {value!r} must be an integer >= 1")
+        raise AntislipInputError(f"{name} = {value!r} must be an integer >= 1")
     if value < 1:
-        raise ValueError(f"{name} = {value} must be an integer >= 1")
+        raise AntislipInputError(f"{name} = {value} must be an integer >= 1")
     return int(value)
 
 
@@ -57,14 +61,14 @@ def finite_array(name: str, value: object, shape_tail: tuple[int, ...] | None = 
     try:
         arr = np.ascontiguousarray(np.asarray(value, dtype=np.float64))
     except (TypeError, ValueError):
-        raise ValueError(f"{name} is not an array of numbers") from None
+        raise AntislipInputError(f"{name} is not an array of numbers") from None
     if shape_tail is not None and arr.shape[arr.ndim - len(shape_tail) :] != shape_tail:
-        raise ValueError(
+        raise AntislipInputError(
             f"{name} has shape {arr.shape}; expected (..., {', '.join(map(str, shape_tail))})"
         )
     if not np.all(np.isfinite(arr)):
         bad = np.argwhere(~np.isfinite(arr))[0]
-        raise ValueError(f"{name}{bad.tolist()} = {arr[tuple(bad)]} is not finite")
+        raise AntislipInputError(f"{name}{bad.tolist()} = {arr[tuple(bad)]} is not finite")
     return arr
 
 
@@ -73,4 +77,4 @@ def only_known_keys(what: str, keys: Iterable[str], known: Iterable[str]) -> Non
     allowed = sorted(known)
     unknown = sorted(set(keys) - set(allowed))
     if unknown:
-        raise ValueError(f"unknown {what} {unknown[0]!r}; allowed: {', '.join(allowed)}")
+        raise AntislipInputError(f"unknown {what} {unknown[0]!r}; allowed: {', '.join(allowed)}")

@@ -15,6 +15,8 @@ from typing import IO, Any
 
 import numpy as np
 
+from antislip.errors import AntislipInputError
+
 
 def _umask() -> int:
     mask = os.umask(0)
@@ -59,13 +61,13 @@ def read_npz(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
         with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as data:
             return {k: data[k] for k in data.files}
     except FileNotFoundError:
-        raise ValueError(f"{path}: no such file") from None
+        raise AntislipInputError(f"{path}: no such file") from None
     except (OSError, ValueError, EOFError) as exc:
-        raise ValueError(
+        raise AntislipInputError(
             f"{path}: not a readable .npz file ({exc.__class__.__name__}: {exc})"
         ) from None
     except Exception as exc:  # zipfile.BadZipFile and friends from a truncated file
-        raise ValueError(
+        raise AntislipInputError(
             f"{path}: not a readable .npz file ({exc.__class__.__name__}: {exc})"
         ) from None
 
@@ -98,7 +100,7 @@ def check_writable_dir(path: str | os.PathLike[str]) -> Path:
         os.close(fd)
         os.unlink(tmp)
     except OSError as exc:
-        raise ValueError(
+        raise AntislipInputError(
             f"output folder {str(target)!r} cannot be written: {exc.strerror or exc}"
         ) from None
     return target

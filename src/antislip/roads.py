@@ -1,287 +1,31 @@
-"""Anti-slip fields rho(x, y): constant fields, zone maps and the three roads of Section 4.
+"""Compatibility path: ``antislip.roads`` is now :mod:`antislip.model.roads`.
 
-A field is a default value overlaid, in order, by axis-aligned rectangles and then by
-polygons; a later zone wins where zones overlap. Rectangles are half-open,
-``x_min <= x < x_max`` and ``y_min <= y < y_max`` (bounds may be infinite), so a point on a
-shared boundary belongs to exactly one zone. With ``smoothing > 0`` each rectangle's edges are
-blended over a band of that width by a C1 smoothstep (the field and its gradient are then
-continuous, and the rate terms of eq. (15) are computed from the gradient).
+Scripts written against the flat layout keep working; new code imports from
+:mod:`antislip.model.roads` (or the top-level names of :mod:`antislip`).
 """
 
-from __future__ import annotations
+from antislip.model.roads import (
+    AntiSlipField,
+    Polygon,
+    Rectangle,
+    constant_field,
+    contacts_from_heading,
+    field_value,
+    five_band_field,
+    parse_road,
+    road,
+    wheel_contacts,
+)
 
-import math
-from collections.abc import Sequence
-from dataclasses import dataclass, field
-
-import numpy as np
-from numba import njit
-
-from antislip import _validate
-
-#: A field packed for the kernels: one flat float64 array (one array, so that passing it
-#: costs one reference-count round trip, not five). Layout:
-#: ``[rho_default, smoothing, n_rect, n_poly,`` then ``n_rect`` rows of
-#: ``x_min, x_max, y_min, y_max, rho``, then per polygon ``n_vertices, rho, x0, y0, x1, ...]``.
-FieldArrays = np.ndarray
-F_HEADER = 4
-
-#: Band edges (in y, metres) of the five-zone layout reconstructed in PAPER-NOTES.
-FIVE_BAND_EDGES = (0.0, 1.5, 4.0, 7.0)
-#: Anti-slip factor of zones 1..5 on each built-in road of Section 4.
-ROAD_ZONE_VALUES: dict[str, tuple[float, float, float, float, float]] = {
-    "road1": (1.0, 1.0, 1.0, 1.0, 1.0),
-    "road2": (1.0, 0.6, 1.0, 0.6, 1.0),
-    "road3": (0.6, 1.0, 0.6, 1.0, 0.6),
-}
-
-
-@dataclass(frozen=True)
-class Rectangle:
-    """An axis-aligned zone ``x_min <= x < x_max, y_min <= y < y_max`` of factor ``rho``."""
-
-    x_min: float
-    x_max: float
-    y_min: float
-    y_max: float
-    rho: float
-
-    def __post_init__(self) -> None:
-        for name in ("x_min", "x_max", "y_min", "y_max"):
-            v = float(getattr(self, name))
-            if np.isnan(v):
-                raise ValueError(f"rectangle {name} = nan is not a number")
-            object.__setattr__(self, name, v)
-        if not (self.x_min < self.x_max and self.y_min < self.y_max):
-            raise ValueError(
-                f"rectangle bounds x [{self.x_min}, {self.x_max}), y [{self.y_min}, {self.y_max})"
-                " are empty; need x_min < x_max and y_min < y_max"
-            )
-        object.__setattr__(self, "rho", _validate.anti_slip_factor("rectangle rho", self.rho))
-
-
-@dataclass(frozen=True)
-class Polygon:
-    """A polygonal zone (vertices in order, at least 3) of factor ``rho``; even-odd rule."""
-
-    vertices: tuple[tuple[float, float], ...]
-    rho: float
-
-    def __post_init__(self) -> None:
-        verts = _validate.finite_array("polygon vertices", self.vertices, (2,))
-        if verts.ndim != 2 or verts.shape[0] < 3:
-            raise ValueError(f"a polygon needs at least 3 vertices (x, y); got shape {verts.shape}")
-        object.__setattr__(self, "vertices", tuple(map(tuple, verts.tolist())))
-        object.__setattr__(self, "rho", _validate.anti_slip_factor("polygon rho", self.rho))
-
-
-@dataclass(frozen=True)
-class AntiSlipField:
-    """The anti-slip factor as a function of position, rho(x, y) of Section 2.2.
-
-    Parameters
-    ----------
-    default : float
-        Factor where no zone applies, in (0, 1].
-    rectangles, polygons : sequences of zones
-        Overlaid in order (rectangles first, then polygons); the last zone containing a
-        point sets its factor.
-    smoothing : float
-        Width [m] of the blend at rectangle edges; 0 gives hard zone boundaries.
-    name : str
-        A label for reports.
-    """
-
-    default: float = 1.0
-    rectangles: tuple[Rectangle, ...] = ()
-    polygons: tuple[Polygon, ...] = ()
-    smoothing: float = 0.0
-    name: str = "custom"
-    _arrays: FieldArrays = field(init=False, repr=False, compare=False)
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "default", _validate.anti_slip_factor("default rho", self.default))
-        object.__setattr__(self, "smoothing", _validate.non_negative("smoothing", self.smoothing))
-        object.__setattr__(self, "rectangles", tuple(self.rectangles))
-        object.__setattr__(self, "polygons", tuple(self.polygons))
-        if self.smoothing > 0.0 and self.polygons:
-            raise ValueError("smoothing > 0 is only supported for rectangle zones, not polygons")
-        parts: list[float] = [
-            self.default,
-            self.smoothing,
-            len(self.rectangles),
-            len(self.polygons),
-        ]
-        for z in self.rectangles:
-            parts += [z.x_min, z.x_max, z.y_min, z.y_max, z.rho]
-        for poly in self.polygons:
-            parts += [len(poly.vertices), poly.rho]
-            parts += [c for v in poly.vertices for c in v]
-        packed = np.array(parts, dtype=np.float64)
-        packed.setflags(write=False)
-        object.__setattr__(self, "_arrays", packed)
-
-    @property
-    def arrays(self) -> FieldArrays:
-        """The packed array the compiled kernels take (read-only; see ``FieldArrays``)."""
-        return self._arrays
-
-    def __call__(self, x: float, y: float) -> float:
-        """rho(x, y)."""
-        return float(field_value(float(x), float(y), self._arrays)[0])
-
-    def gradient(self, x: float, y: float) -> tuple[float, float]:
-        """(d rho/dx, d rho/dy) at (x, y); zero away from smoothed edges."""
-        _, gx, gy = field_value(float(x), float(y), self._arrays)
-        return float(gx), float(gy)
-
-    def to_dict(self) -> dict[str, object]:
-        """A JSON-friendly description."""
-        return {
-            "name": self.name,
-            "default": self.default,
-            "smoothing": self.smoothing,
-            "rectangles": [[z.x_min, z.x_max, z.y_min, z.y_max, z.rho] for z in self.rectangles],
-            "polygons": [
-                {"vertices": [list(v) for v in p.vertices], "rho": p.rho} for p in self.polygons
-            ],
-        }
-
-
-def constant_field(rho: float) -> AntiSlipField:
-    """A road of uniform anti-slip factor ``rho``."""
-    return AntiSlipField(default=rho, name=f"constant {rho:g}")
-
-
-def five_band_field(
-    values: Sequence[float],
-    edges: Sequence[float] = FIVE_BAND_EDGES,
-    *,
-    smoothing: float = 0.0,
-    name: str = "five bands",
-) -> AntiSlipField:
-    """Bands in y (PAPER-NOTES layout): zone 1 ``y < e0``, zone k ``e_{k-2} <= y < e_{k-1}``, ...
-
-    ``values`` has one factor per band, ``len(edges) + 1`` of them; ``edges`` must increase.
-    """
-    vals = [float(v) for v in values]
-    eds = [_validate.finite("band edge", e) for e in edges]
-    if len(vals) != len(eds) + 1:
-        raise ValueError(f"{len(eds)} band edges need {len(eds) + 1} values; got {len(vals)}")
-    if any(b <= a for a, b in zip(eds, eds[1:], strict=False)):
-        raise ValueError(f"band edges {eds} must be strictly increasing")
-    # Band 1 is the default; band k >= 2 is the half-plane y >= e_{k-1} laid over the bands
-    # below it (a later zone wins). Each edge is then blended once, between its two
-    # neighbours, and the hard field is exactly "e_{k-2} <= y < e_{k-1}".
-    rects = tuple(
-        Rectangle(-np.inf, np.inf, lo, np.inf, v) for lo, v in zip(eds, vals[1:], strict=True)
-    )
-    return AntiSlipField(default=vals[0], rectangles=rects, smoothing=smoothing, name=name)
-
-
-def road(name: str, *, smoothing: float = 0.0) -> AntiSlipField:
-    """One of the built-in roads of Section 4 (``road1``, ``road2``, ``road3``) by name."""
-    try:
-        values = ROAD_ZONE_VALUES[name]
-    except (KeyError, TypeError):
-        raise ValueError(f"unknown road {name!r}; allowed: {', '.join(ROAD_ZONE_VALUES)}") from None
-    return five_band_field(values, smoothing=smoothing, name=name)
-
-
-def parse_road(spec: str, *, smoothing: float = 0.0) -> AntiSlipField:
-    """A road from a command-line spec: a built-in name or ``constant:RHO``."""
-    if spec.startswith("constant:"):
-        value = spec.split(":", 1)[1]
-        try:
-            rho = float(value)
-        except ValueError:
-            raise ValueError(f"road {spec!r}: {value!r} is not a number") from None
-        return constant_field(rho)
-    return road(spec, smoothing=smoothing)
-
-
-@njit(cache=True)
-def _smoothstep(z: float) -> tuple[float, float]:
-    """C1 step from 0 (z <= -1/2) to 1 (z >= 1/2) and its derivative dS/dz."""
-    if z <= -0.5:
-        return 0.0, 0.0
-    if z >= 0.5:
-        return 1.0, 0.0
-    s = z + 0.5
-    return s * s * (3.0 - 2.0 * s), 6.0 * s * (1.0 - s)
-
-
-@njit(cache=True)
-def _edge_weight(x: float, lo: float, hi: float, width: float) -> tuple[float, float]:
-    """Membership of ``x`` in ``[lo, hi)`` (blended over ``width``) and its x-derivative."""
-    if width <= 0.0:
-        return (1.0 if lo <= x < hi else 0.0), 0.0
-    s_lo, ds_lo = (1.0, 0.0) if math.isinf(lo) else _smoothstep((x - lo) / width)
-    s_hi, ds_hi = (1.0, 0.0) if math.isinf(hi) else _smoothstep((hi - x) / width)
-    return s_lo * s_hi, (ds_lo * s_hi - s_lo * ds_hi) / width
-
-
-@njit(cache=True)
-def _in_polygon(x: float, y: float, f: np.ndarray, start: int, n: int) -> bool:
-    """Even-odd test of (x, y) against the n vertices stored as x, y pairs from f[start]."""
-    inside = False
-    j = start + 2 * (n - 1)
-    for i in range(start, start + 2 * n, 2):
-        xi, yi = f[i], f[i + 1]
-        xj, yj = f[j], f[j + 1]
-        if (yi > y) != (yj > y):
-            x_cross = xi + (y - yi) * (xj - xi) / (yj - yi)
-            if x < x_cross:
-                inside = not inside
-        j = i
-    return inside
-
-
-@njit(cache=True)
-def field_value(x: float, y: float, f: FieldArrays) -> tuple[float, float, float]:
-    """rho(x, y) and its gradient (d rho/dx, d rho/dy) for a packed field."""
-    rho = f[0]
-    width = f[1]
-    n_rect = int(f[2])
-    n_poly = int(f[3])
-    gx = 0.0
-    gy = 0.0
-    o = F_HEADER
-    for _ in range(n_rect):
-        wx, dwx = _edge_weight(x, f[o], f[o + 1], width)
-        if wx != 0.0:
-            wy, dwy = _edge_weight(y, f[o + 2], f[o + 3], width)
-            w = wx * wy
-            if w != 0.0:
-                val = f[o + 4]
-                # rho <- (1 - w) rho + w val, differentiated by the product rule.
-                gx = (1.0 - w) * gx + (val - rho) * dwx * wy
-                gy = (1.0 - w) * gy + (val - rho) * wx * dwy
-                rho = (1.0 - w) * rho + w * val
-        o += 5
-    for _ in range(n_poly):
-        n = int(f[o])
-        if _in_polygon(x, y, f, o + 2, n):
-            rho = f[o + 1]
-            gx = 0.0
-            gy = 0.0
-        o += 2 + 2 * n
-    return rho, gx, gy
-
-
-@njit(cache=True)
-def contacts_from_heading(
-    x: float, y: float, cos_theta: float, sin_theta: float, b: float
-) -> tuple[float, float, float, float]:
-    """:func:`wheel_contacts` from the heading's cosine and sine (the hot path has them)."""
-    return x - b * sin_theta, y + b * cos_theta, x + b * sin_theta, y - b * cos_theta
-
-
-@njit(cache=True)
-def wheel_contacts(x: float, y: float, theta: float, b: float) -> tuple[float, float, float, float]:
-    """Contact points (x_l, y_l, x_r, y_r) of the left and right driving wheels.
-
-    Eqs. (19)/(20) with the erratum of PAPER-NOTES: the left wheel is the one on the left of
-    the heading, ``(x - b sin(theta), y + b cos(theta))``; the right one is its mirror.
-    """
-    return contacts_from_heading(x, y, np.cos(theta), np.sin(theta), b)
+__all__ = [
+    "AntiSlipField",
+    "Polygon",
+    "Rectangle",
+    "constant_field",
+    "contacts_from_heading",
+    "field_value",
+    "five_band_field",
+    "parse_road",
+    "road",
+    "wheel_contacts",
+]

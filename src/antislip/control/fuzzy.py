@@ -28,6 +28,7 @@ import numpy as np
 from numba import njit
 
 from antislip import _validate
+from antislip.errors import AntislipInputError
 
 #: (input sets [n_in, max_sets, 4], input ranges [n_in, 2], output sets [n_out, 4],
 #: output grid [n_grid], antecedents [n_rules, n_in] (set index, -1 = any), consequents
@@ -131,9 +132,11 @@ def mamdani_infer(inputs: np.ndarray, rb: RuleBaseArrays) -> float:
 def _check_sets(name: str, sets: np.ndarray) -> None:
     for k, (a, b, c, d) in enumerate(sets):
         if not a <= b <= c <= d:
-            raise ValueError(f"{name}[{k}] = {(a, b, c, d)} must have corners a <= b <= c <= d")
+            raise AntislipInputError(
+                f"{name}[{k}] = {(a, b, c, d)} must have corners a <= b <= c <= d"
+            )
         if a == d:
-            raise ValueError(f"{name}[{k}] = {(a, b, c, d)} has zero width; need a < d")
+            raise AntislipInputError(f"{name}[{k}] = {(a, b, c, d)} has zero width; need a < d")
 
 
 @dataclass(frozen=True)
@@ -172,40 +175,44 @@ class RuleBase:
         )
         n_in = len(sets)
         if n_in < 1:
-            raise ValueError("a rule base needs at least one input")
+            raise AntislipInputError("a rule base needs at least one input")
         for i, s in enumerate(sets):
             if s.ndim != 2 or s.shape[0] < 1:
-                raise ValueError(f"input_sets[{i}] has shape {s.shape}; expected (n_sets, 4)")
+                raise AntislipInputError(
+                    f"input_sets[{i}] has shape {s.shape}; expected (n_sets, 4)"
+                )
             _check_sets(f"input_sets[{i}]", s)
         ranges = _validate.finite_array("input_ranges", self.input_ranges, (2,)).reshape(-1, 2)
         if ranges.shape[0] != n_in:
-            raise ValueError(f"input_ranges has {ranges.shape[0]} rows; need {n_in}")
+            raise AntislipInputError(f"input_ranges has {ranges.shape[0]} rows; need {n_in}")
         for i, (lo, hi) in enumerate(ranges):
             if not lo < hi:
-                raise ValueError(f"input_ranges[{i}] = ({lo}, {hi}) is empty; need lo < hi")
+                raise AntislipInputError(f"input_ranges[{i}] = ({lo}, {hi}) is empty; need lo < hi")
         out = _validate.finite_array("output_sets", self.output_sets, (4,))
         if out.ndim != 2 or out.shape[0] < 1:
-            raise ValueError(f"output_sets has shape {out.shape}; expected (n_sets, 4)")
+            raise AntislipInputError(f"output_sets has shape {out.shape}; expected (n_sets, 4)")
         _check_sets("output_sets", out)
         lo, hi = (_validate.finite("output_range", v) for v in self.output_range)
         if not lo < hi:
-            raise ValueError(f"output_range = ({lo}, {hi}) is empty; need lo < hi")
+            raise AntislipInputError(f"output_range = ({lo}, {hi}) is empty; need lo < hi")
         n_grid = _validate.positive_int("n_grid", self.n_grid)
         if n_grid < 3:
-            raise ValueError(f"n_grid = {n_grid} must be >= 3")
+            raise AntislipInputError(f"n_grid = {n_grid} must be >= 3")
         rules = tuple((tuple(int(k) for k in a), int(c)) for a, c in self.rules)
         if not rules:
-            raise ValueError("a rule base needs at least one rule")
+            raise AntislipInputError("a rule base needs at least one rule")
         for r, (a, c) in enumerate(rules):
             if len(a) != n_in:
-                raise ValueError(f"rule {r} has {len(a)} antecedents; need {n_in}")
+                raise AntislipInputError(f"rule {r} has {len(a)} antecedents; need {n_in}")
             for i, k in enumerate(a):
                 if not -1 <= k < sets[i].shape[0]:
-                    raise ValueError(
+                    raise AntislipInputError(
                         f"rule {r} antecedent {i} = {k} is outside [-1, {sets[i].shape[0] - 1}]"
                     )
             if not 0 <= c < out.shape[0]:
-                raise ValueError(f"rule {r} consequent = {c} is outside [0, {out.shape[0] - 1}]")
+                raise AntislipInputError(
+                    f"rule {r} consequent = {c} is outside [0, {out.shape[0] - 1}]"
+                )
         max_sets = max(s.shape[0] for s in sets)
         in_mf = np.zeros((n_in, max_sets, 4))
         for i, s in enumerate(sets):
@@ -230,7 +237,9 @@ class RuleBase:
         """Crisp output for crisp inputs (one per input variable)."""
         x = _validate.finite_array("inputs", inputs)
         if x.shape != (len(self.input_sets),):
-            raise ValueError(f"{x.shape[0]} inputs given; the rule base has {len(self.input_sets)}")
+            raise AntislipInputError(
+                f"{x.shape[0]} inputs given; the rule base has {len(self.input_sets)}"
+            )
         return float(mamdani_infer(x, self._arrays))
 
 
@@ -241,11 +250,11 @@ def uniform_partition(n_sets: int, lo: float = -1.0, hi: float = 1.0) -> np.ndar
     """
     n = _validate.positive_int("n_sets", n_sets)
     if n < 2:
-        raise ValueError(f"n_sets = {n} must be >= 2")
+        raise AntislipInputError(f"n_sets = {n} must be >= 2")
     lo_f = _validate.finite("lo", lo)
     hi_f = _validate.finite("hi", hi)
     if not lo_f < hi_f:
-        raise ValueError(f"partition range ({lo_f}, {hi_f}) is empty; need lo < hi")
+        raise AntislipInputError(f"partition range ({lo_f}, {hi_f}) is empty; need lo < hi")
     peaks = np.linspace(lo_f, hi_f, n)
     step = peaks[1] - peaks[0]
     sets = np.empty((n, 4))

@@ -2,14 +2,15 @@
 
 The paper's posture controller (from its reference [9], not given in the text) turns a
 position error into velocity commands for the velocity controller. This project's rule base
-(PAPER-NOTES: "decide") is the same for every velocity controller:
+(reading-decisions.md: "decide") is the same for every velocity controller:
 
 * The controlled point is a look-ahead point P a distance ``lookahead`` ahead of the axle
   centre, ``P = (x + L cos(theta), y + L sin(theta))``. Its velocity in the robot frame is
   ``(v, L omega)``, so v steers the along-track and omega the cross-track error directly
   and the heading follows as a stable internal motion when driving forwards.
 * Its reference is the path point a distance L further along the path than the time
-  reference (:func:`antislip.path.arc_length_at`), so at rest at the start the error is zero.
+  reference (:func:`~antislip.control.path.arc_length_at`), so at rest at the start the error
+  is zero.
 * The error (e_x, e_y) is that reference minus P, expressed in the robot frame (e_x ahead,
   e_y to the left).
 * Commands are the reference point's own velocity in the robot frame, (u_x, u_y)
@@ -19,7 +20,7 @@ position error into velocity commands for the velocity controller. This project'
       v_d     = u_x + dv_max F(e_x / e_scale)
       omega_d = (u_y + dv_max F(e_y / e_scale)) / L
 
-  F is odd, increasing and bounded (:func:`antislip.fuzzy.single_input_rule_base`), so with
+  F is odd, increasing and bounded (:func:`antislip.control.fuzzy.single_input_rule_base`), so with
   V = (e_x^2 + e_y^2) / 2 and perfect velocity tracking dV/dt = -e_x dv_max F(.) -
   e_y dv_max F(.) <= 0 (the frame-rotation terms cancel): the error decays whatever the
   nonlinearity. v_d and omega_d are then clipped to ``v_max`` and ``omega_max``.
@@ -37,8 +38,8 @@ import numpy as np
 from numba import njit
 
 from antislip import _validate
-from antislip.fuzzy import RuleBase, RuleBaseArrays, mamdani_infer, single_input_rule_base
-from antislip.path import PathParams, arc_length_at, path_point
+from antislip.control.fuzzy import RuleBase, RuleBaseArrays, mamdani_infer, single_input_rule_base
+from antislip.control.path import PathParams, arc_length_at, path_point
 
 PP_LOOKAHEAD, PP_ESCALE, PP_DVMAX, PP_VMAX, PP_WMAX = range(5)
 N_POSTURE = 5

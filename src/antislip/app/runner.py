@@ -1,4 +1,4 @@
-"""Running a resolved :class:`antislip.scenario.Scenario`: ``antislip run`` and every command.
+"""Running a resolved :class:`antislip.app.scenario.Scenario`: ``antislip run`` and every command.
 
 Each command line (``simulate``, ``learn``, ``reproduce``, ``run``) resolves its flags or its
 file into a scenario and calls :func:`run_scenario`: one implementation per kind of run.
@@ -18,9 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from antislip.controller import DHPController
-from antislip.plant import PlantConfig
-from antislip.scenario import (
+from antislip.app.scenario import (
     COPIED_NAMES,
     SCENARIO_FILE,
     SIMULATION1_COMMANDS,
@@ -31,6 +29,9 @@ from antislip.scenario import (
     SimulateSpec,
     read_command_csv,
 )
+from antislip.control.dhp_controller import DHPController
+from antislip.errors import AntislipInputError
+from antislip.model.plant import PlantConfig
 
 
 def write_resolved(scenario: Scenario, folder: str | os.PathLike[str]) -> Path:
@@ -71,13 +72,13 @@ def write_resolved(scenario: Scenario, folder: str | os.PathLike[str]) -> Path:
             c = copy(scn.simulate.torque_csv, COPIED_NAMES["torque_csv"])
             scn = dataclasses.replace(scn, simulate=dataclasses.replace(scn.simulate, torque_csv=c))
     except OSError as exc:
-        raise ValueError(f"cannot copy into {str(out)!r}: {exc.strerror or exc}") from None
+        raise AntislipInputError(f"cannot copy into {str(out)!r}: {exc.strerror or exc}") from None
     return write_text(out / SCENARIO_FILE, scn.to_toml(relative_to=out.resolve()))
 
 
 def _dhp_controller(scn: Scenario, quiet: bool = False) -> DHPController:
     """The DHP controller a scenario starts from: its weights file, pretrained, or fresh."""
-    from antislip.learn import simulation1
+    from antislip.experiments.learning import simulation1
 
     ctl = scn.controller or ControllerSpec()
     if ctl.weights is not None:
@@ -93,14 +94,15 @@ def _dhp_controller(scn: Scenario, quiet: bool = False) -> DHPController:
         plant = PlantConfig(params=scn.vehicle, T=scn.T, substeps=scn.substeps)
         ctrl, run = simulation1(scn.seed, ctl.pretrain_steps, ctl.dhp, plant)
         if run.status != "ok":
-            raise ValueError(f"pretraining (controller.pretrain_steps) {run.status}")
+            raise AntislipInputError(f"pretraining (controller.pretrain_steps) {run.status}")
         return ctrl
     return DHPController(ctl.dhp, scn.vehicle, scn.T, scn.seed)
 
 
 def _run_simulate(scn: Scenario, out: Path) -> int:
-    from antislip import plant, plotting
+    from antislip.experiments import plotting
     from antislip.io import save_figure
+    from antislip.model import plant
 
     s = scn.simulate or SimulateSpec()
     cfg = scn.plant_config()
@@ -133,10 +135,10 @@ def _run_simulate(scn: Scenario, out: Path) -> int:
 
 
 def _run_learn(scn: Scenario, out: Path) -> int:
-    from antislip import plant as plant_mod
-    from antislip import plotting
+    from antislip.experiments import plotting
+    from antislip.experiments.learning import run_learning, simulation1_commands
     from antislip.io import save_figure
-    from antislip.learn import run_learning, simulation1_commands
+    from antislip.model import plant as plant_mod
 
     lrn = scn.learn or LearnSpec()
     cfg = scn.plant_config()
@@ -167,16 +169,16 @@ def _run_learn(scn: Scenario, out: Path) -> int:
 
 
 def _run_track(scn: Scenario, out: Path) -> int:
-    from antislip import plotting
-    from antislip.io import save_figure, write_json, write_npz
-    from antislip.metrics import segment_metrics, tracking_summary
-    from antislip.tracking import (
+    from antislip.experiments import plotting
+    from antislip.experiments.metrics import segment_metrics, tracking_summary
+    from antislip.experiments.tracking import (
         TrackingConfig,
         dhp_controller_spec,
         fuzzy_controller,
         pi_controller,
         track,
     )
+    from antislip.io import save_figure, write_json, write_npz
 
     ctl = scn.controller or ControllerSpec()
     if ctl.name == "dhp":
@@ -238,7 +240,7 @@ def _jsonable(obj: Any) -> Any:
 
 
 def _run_reproduce(scn: Scenario, out: Path) -> int:
-    from antislip.reproduce import reproduce, verdicts
+    from antislip.experiments.reproduce import reproduce, verdicts
 
     metrics = reproduce(out, scn.reproduce_config())
     for row in verdicts(metrics):
@@ -249,7 +251,7 @@ def _run_reproduce(scn: Scenario, out: Path) -> int:
 def _run_montecarlo(
     scn: Scenario, out: Path, quiet: bool = False, threads: int | None = None
 ) -> int:
-    from antislip.montecarlo import run_study
+    from antislip.experiments.montecarlo import run_study
 
     mc = scn.montecarlo or MonteCarloSpec()
     options: dict[str, Any] = {"seed": scn.seed}

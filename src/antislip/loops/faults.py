@@ -9,7 +9,7 @@ closed loop treats faults the same way:
 * a weakened actuator: one wheel delivers ``weak_factor`` times the commanded torque;
 * torque saturation: what the motors deliver is clipped to +-``torque_saturation``;
 * lost grip: from ``grip_loss_time`` on, one wheel's anti-slip factor is at most
-  ``grip_loss_rho`` wherever it is (the grip caps of :mod:`antislip.params`).
+  ``grip_loss_rho`` wherever it is (the grip caps of :mod:`antislip.model.params`).
 
 The weakening acts before the saturation (a weak motor saturates at the same torque).
 """
@@ -23,7 +23,8 @@ import numpy as np
 from numba import njit
 
 from antislip import _validate
-from antislip.params import P_CAP_L, P_CAP_R
+from antislip.errors import AntislipInputError
+from antislip.model.params import P_CAP_L, P_CAP_R
 
 WHEELS = ("none", "left", "right")
 F_SAT, F_WEAK_L, F_WEAK_R, F_LOSS_TIME = range(4)
@@ -69,17 +70,17 @@ class Faults:
             object.__setattr__(self, name, _validate.non_negative(name, getattr(self, name)))
         sat = float(self.torque_saturation)
         if math.isnan(sat) or sat <= 0.0:
-            raise ValueError(f"torque_saturation = {sat} must be > 0 (inf for none)")
+            raise AntislipInputError(f"torque_saturation = {sat} must be > 0 (inf for none)")
         object.__setattr__(self, "torque_saturation", sat)
         for name in ("weak_factor", "grip_loss_rho"):
             object.__setattr__(self, name, _validate.anti_slip_factor(name, getattr(self, name)))
         for name in ("weak_wheel", "grip_loss_wheel"):
             if getattr(self, name) not in WHEELS:
-                raise ValueError(
+                raise AntislipInputError(
                     f"{name} = {getattr(self, name)!r} is not allowed; allowed: {', '.join(WHEELS)}"
                 )
         if isinstance(self.noise_seed, bool) or not isinstance(self.noise_seed, int):
-            raise ValueError(f"noise_seed = {self.noise_seed!r} must be an integer")
+            raise AntislipInputError(f"noise_seed = {self.noise_seed!r} must be an integer")
 
     @property
     def any(self) -> bool:

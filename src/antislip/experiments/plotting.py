@@ -6,6 +6,8 @@ from typing import Any
 
 import matplotlib
 
+from antislip.errors import AntislipInputError
+
 matplotlib.use("Agg", force=False)
 
 import matplotlib.pyplot as plt  # noqa: E402
@@ -13,9 +15,9 @@ import numpy as np  # noqa: E402
 from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from antislip.metrics import MIN_SEGMENT  # noqa: E402
-from antislip.params import VehicleParams  # noqa: E402
-from antislip.roads import AntiSlipField, wheel_contacts  # noqa: E402
+from antislip.experiments.metrics import MIN_SEGMENT  # noqa: E402
+from antislip.model.params import VehicleParams  # noqa: E402
+from antislip.model.roads import AntiSlipField, wheel_contacts  # noqa: E402
 
 RHO_CMAP = "RdYlGn"
 
@@ -105,7 +107,7 @@ def close(fig: Figure) -> None:
 def plot_learning_tracking(run: Any, fig: Figure | None = None) -> Figure:
     """Velocity tracking of a learning run: v, omega against commands, and the errors.
 
-    ``run`` is a :class:`antislip.learn.LearningRun`.
+    ``run`` is a :class:`antislip.experiments.learning.LearningRun`.
     """
     fig = fig or Figure(figsize=(9.0, 7.5), layout="constrained")
     axes = fig.subplots(4, 1, sharex=True)
@@ -172,9 +174,9 @@ def plot_trajectories(
 ) -> Figure:
     """Figs. 6/7: the tracked paths on several roads, with the reference and zone edges.
 
-    ``runs`` maps a road name to a :class:`antislip.tracking.TrackingResult`.
+    ``runs`` maps a road name to a :class:`antislip.experiments.tracking.TrackingResult`.
     """
-    from antislip.roads import FIVE_BAND_EDGES
+    from antislip.model.roads import FIVE_BAND_EDGES
 
     fig, ax = _axes(ax, (6.5, 6.5))
     first = next(iter(runs.values()))
@@ -198,7 +200,7 @@ def plot_velocity_segments(
 ) -> Figure:
     """Figs. 8-10: v(t) or omega(t) against its command, segment boundaries marked."""
     if quantity not in ("v", "omega"):
-        raise ValueError(f"quantity = {quantity!r}; allowed: v, omega")
+        raise AntislipInputError(f"quantity = {quantity!r}; allowed: v, omega")
     fig, ax = _axes(ax, (8.0, 4.0))
     t = result.time
     cmd = result.v_d if quantity == "v" else result.omega_d
@@ -232,7 +234,7 @@ def plot_distribution(
     values (diverged runs, metrics that do not exist) are left out and counted in the label.
     """
     if kind not in ("box", "hist"):
-        raise ValueError(f"kind = {kind!r} is not allowed; allowed: box, hist")
+        raise AntislipInputError(f"kind = {kind!r} is not allowed; allowed: box, hist")
     fig, ax = _axes(ax, (6.5, 4.0))
     names = list(groups)
     clean = [np.asarray(groups[g], dtype=float) for g in names]

@@ -10,7 +10,7 @@ integrator is plain RK4 applied to one ODE; with smoothed zone edges it converge
 order, and across a hard edge the error is first order in the sub-step, localised to the
 crossing. The rate terms d/dt(1/rho) of eq. (15) come from the field's gradient and the
 contact-point velocity, ``d rho_l/dt = (v - b omega) (cos(theta), sin(theta)) . grad rho``,
-and vanish for hard edges (PAPER-NOTES: impulses of negligible size, dropped).
+and vanish for hard edges (reading-decisions.md: impulses of negligible size, dropped).
 """
 
 from __future__ import annotations
@@ -18,9 +18,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from antislip.params import P_B, P_CAP_L, P_CAP_R, ParamsLike
-from antislip.roads import FieldArrays, contacts_from_heading, field_value
-from antislip.slip import reduced_accelerations
+from antislip.model.params import P_B, P_CAP_L, P_CAP_R, ParamsLike
+from antislip.model.roads import FieldArrays, contacts_from_heading, field_value
+from antislip.model.slip import reduced_accelerations
 
 N_STATE = 5
 IX, IY, ITHETA, IV, IOMEGA = range(N_STATE)

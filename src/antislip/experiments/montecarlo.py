@@ -28,18 +28,19 @@ from typing import IO, Any
 import numpy as np
 
 from antislip import _validate
-from antislip.batch import BatchResult, BatchRun, dhp_controller, run_batch
-from antislip.controller import DHPController, DHPSettings
-from antislip.io import check_writable_dir, save_figure, write_json, write_text
-from antislip.learn import STATUS_OK, simulation1
-from antislip.plant import PlantConfig
-from antislip.roads import FIVE_BAND_EDGES, five_band_field, road
-from antislip.tracking import (
+from antislip.control.dhp_controller import DHPController, DHPSettings
+from antislip.errors import AntislipInputError
+from antislip.experiments.batch import BatchResult, BatchRun, dhp_controller, run_batch
+from antislip.experiments.learning import STATUS_OK, simulation1
+from antislip.experiments.tracking import (
     TrackingConfig,
     VelocityControllerSpec,
     controller_by_name,
     dhp_controller_spec,
 )
+from antislip.io import check_writable_dir, save_figure, write_json, write_text
+from antislip.model.plant import PlantConfig
+from antislip.model.roads import FIVE_BAND_EDGES, five_band_field, road
 
 STUDIES = ("sim1", "sim2")
 CONTROLLERS = ("fuzzy", "pi", "dhp")
@@ -253,12 +254,12 @@ def _sim1_records(seeds: np.ndarray, res: BatchResult) -> list[Sim1Record]:
 
 def _range(name: str, lo_hi: Sequence[float], lo: float, hi: float, open_lo: bool) -> tuple:
     if len(lo_hi) != 2:
-        raise ValueError(f"{name} needs two numbers LO,HI; got {len(lo_hi)}")
+        raise AntislipInputError(f"{name} needs two numbers LO,HI; got {len(lo_hi)}")
     a, b = (_validate.finite(name, float(x)) for x in lo_hi)
     low_ok = a > lo if open_lo else a >= lo
     if not (low_ok and a <= b <= hi):
         bracket = "(" if open_lo else "["
-        raise ValueError(
+        raise AntislipInputError(
             f"{name} = {a:g},{b:g} must satisfy LO <= HI within {bracket}{lo:g}, {hi:g}]"
         )
     return a, b
@@ -282,10 +283,12 @@ def _controllers(names: Sequence[str], dhp: VelocityControllerSpec | None) -> di
     out: dict[str, VelocityControllerSpec] = {}
     for name in names:
         if name not in CONTROLLERS:
-            raise ValueError(f"unknown controller {name!r}; allowed: {', '.join(CONTROLLERS)}")
+            raise AntislipInputError(
+                f"unknown controller {name!r}; allowed: {', '.join(CONTROLLERS)}"
+            )
         if name == "dhp":
             if dhp is None:
-                raise ValueError("the dhp controller needs start weights")
+                raise AntislipInputError("the dhp controller needs start weights")
             out[name] = dhp
         else:
             out[name] = controller_by_name(name)
@@ -317,7 +320,7 @@ def simulation2_study(
     for v in variants:
         PlantConfig(variant=v)
     if not variants or not controllers:
-        raise ValueError("give at least one variant and one controller")
+        raise AntislipInputError("give at least one variant and one controller")
     t0 = time.perf_counter()
     if "dhp" in controllers and dhp_start is None:
         dhp_start, _ = simulation1(seed=dhp_seed)
@@ -482,7 +485,7 @@ def summary_table(result: StudyResult, summary: dict[str, Any] | None = None) ->
 
 def figures(result: StudyResult, folder: Path) -> list[Path]:
     """One figure a metric: histogram (Simulation 1) or box plots per controller (Sim 2)."""
-    from antislip import plotting
+    from antislip.experiments import plotting
 
     paths = []
     if result.study == "sim1":
@@ -517,7 +520,7 @@ def run_study(
 ) -> StudyResult:
     """Run a study, write runs.csv, summary.json and the figures into ``out``; print the table."""
     if study not in STUDIES:
-        raise ValueError(f"unknown study {study!r}; allowed: {', '.join(STUDIES)}")
+        raise AntislipInputError(f"unknown study {study!r}; allowed: {', '.join(STUDIES)}")
     runs = _validate.positive_int("runs", runs)
     folder = check_writable_dir(out)
     bar = ProgressBar(f"montecarlo {study}", enabled=False if quiet else None)

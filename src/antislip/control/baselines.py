@@ -14,7 +14,7 @@ Both work on the two decoupled channels of the no-slip model (rho = 1, eqs. (14)
 so each channel is close to an integrator. The wheel torques are ``tau_s -/+ tau_d``; when
 either exceeds the limit both channels are scaled by the same factor, which keeps the
 direction of the demanded (force, moment) pair. Gains come from the design procedure of
-:mod:`antislip.baseline_design` on road 1 only (docs/baselines.md).
+:mod:`antislip.experiments.baseline_design` on road 1 only (docs/baselines.md).
 """
 
 from __future__ import annotations
@@ -25,7 +25,8 @@ import numpy as np
 from numba import njit
 
 from antislip import _validate
-from antislip.fuzzy import RuleBase, RuleBaseArrays, mamdani_infer, sum_table_rule_base
+from antislip.control.fuzzy import RuleBase, RuleBaseArrays, mamdani_infer, sum_table_rule_base
+from antislip.errors import AntislipInputError
 
 #: Torque limit per wheel [N m]: the gain 30 of the action network's output (eq. (25)).
 TAU_MAX = 30.0
@@ -59,7 +60,9 @@ def allocate_torques(tau_s: float, tau_d: float, tau_max: float) -> tuple[float,
 def _unit_interval(name: str, value: float) -> float:
     x = _validate.finite(name, value)
     if not 0.0 <= x <= 1.0:
-        raise ValueError(f"{name} = {x} is outside [0, 1]; a set-point weight must lie in [0, 1]")
+        raise AntislipInputError(
+            f"{name} = {x} is outside [0, 1]; a set-point weight must lie in [0, 1]"
+        )
     return x
 
 
@@ -174,7 +177,7 @@ class FuzzyVelocityParams:
 
     Each channel computes ``tau(k) = tau(k-1) + g_u F(g_e e(k), g_d (q(k) - q(k-1)))`` with
     ``e = y_d - y``, ``q = beta y_d - y`` (set-point weighting, as in :class:`PIParams`) and
-    F the normalised 5 x 5 diagonal rule table (:func:`antislip.fuzzy.sum_table_rule_base`):
+    F the normalised 5 x 5 diagonal rule table (:func:`antislip.control.fuzzy.sum_table_rule_base`):
     near zero error it acts like the 2-DOF PI with ``K_p ~ c g_u g_d`` and
     ``K_i T ~ c g_u g_e`` (c = F's slope at the origin), and it saturates smoothly for large
     errors.

@@ -8,7 +8,7 @@ the velocity controller and its settings, seeds, lengths and the output folder.
 
 :func:`load_scenario` reads and validates a file (with overrides) into a frozen
 :class:`Scenario` with every default filled in; :meth:`Scenario.to_toml` writes it back (the
-*resolved* scenario); :func:`antislip.runner.run_scenario` runs it and writes the results
+*resolved* scenario); :func:`antislip.app.runner.run_scenario` runs it and writes the results
 and the resolved scenario, ``scenario.toml``, into the output folder, so
 ``antislip run DIR/scenario.toml`` repeats the run bit for bit. Files the scenario refers
 to (initial weights, command or torque CSVs) are copied beside it, so a result folder is
@@ -33,15 +33,16 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-from antislip.baseline_design import DESIGNED_FUZZY, DESIGNED_PI
-from antislip.baselines import FuzzyVelocityParams, PIParams
-from antislip.controller import DHPController, DHPSettings
-from antislip.faults import NO_FAULTS, WHEELS, Faults
-from antislip.params import VARIANTS, VehicleParams
-from antislip.path import PathParams
-from antislip.plant import PlantConfig
-from antislip.posture import PostureParams
-from antislip.roads import ROAD_ZONE_VALUES, AntiSlipField, Polygon, Rectangle, parse_road
+from antislip.control.baselines import FuzzyVelocityParams, PIParams
+from antislip.control.dhp_controller import DHPController, DHPSettings
+from antislip.control.gains import DESIGNED_FUZZY, DESIGNED_PI
+from antislip.control.path import PathParams
+from antislip.control.posture import PostureParams
+from antislip.errors import AntislipInputError
+from antislip.loops.faults import NO_FAULTS, WHEELS, Faults
+from antislip.model.params import VARIANTS, VehicleParams
+from antislip.model.plant import PlantConfig
+from antislip.model.roads import ROAD_ZONE_VALUES, AntiSlipField, Polygon, Rectangle, parse_road
 
 KINDS = ("simulate", "learn", "track", "reproduce", "montecarlo")
 #: The tables each kind reads; any other known table is an error for that kind.
@@ -192,7 +193,7 @@ class _Table:
         allowed = tuple(allowed)
         for k in data:
             if k not in allowed:
-                raise ValueError(
+                raise AntislipInputError(
                     f"unknown key {self.key(k)}{_suggest(k, allowed)}; "
                     f"allowed in {self.path or 'the top level'}: {', '.join(allowed)}"
                 )
@@ -207,7 +208,7 @@ class _Table:
         if k not in self.data:
             if default is _MISSING:
                 need = f"one of {', '.join(map(repr, KINDS))}" if k == "kind" else "a value"
-                raise ValueError(f"{self.key(k)} is missing; it is required ({need})")
+                raise AntislipInputError(f"{self.key(k)} is missing; it is required ({need})")
             return default
         return conv(self.key(k), self.data[k])
 
@@ -226,8 +227,8 @@ def _record(table: _Table, cls: type, default: Any, convs: Mapping[str, Callable
         msg = str(exc)
         head = msg.split(" ", 1)[0]
         if head in names:
-            raise ValueError(f"{table.path}.{msg}") from None
-        raise ValueError(f"{table.path}: {msg}") from None
+            raise AntislipInputError(f"{table.path}.{msg}") from None
+        raise AntislipInputError(f"{table.path}: {msg}") from None
 
 
 def _num(key: str, value: object) -> float:
@@ -331,7 +332,7 @@ class ControllerSpec:
 
 @dataclass(frozen=True)
 class ReproduceSpec:
-    """What the paper reproduction runs (:class:`antislip.reproduce.ReproduceConfig`)."""
+    """What the paper reproduction runs (``experiments.reproduce.ReproduceConfig``)."""
 
     sim1_steps: int = 10_000
     variants: tuple[str, ...] = ("paper", "traction")
@@ -340,7 +341,9 @@ class ReproduceSpec:
 
 @dataclass(frozen=True)
 class MonteCarloSpec:
-    """A Monte Carlo study (:func:`antislip.montecarlo.run_study`); ``seed`` is the top one.
+    """A Monte Carlo study (:func:`~antislip.experiments.montecarlo.run_study`).
+
+    Its ``seed`` is the scenario's top-level one.
 
     ``steps`` and ``variant`` are for ``study = "sim1"``; the ranges, ``variants``,
     ``controllers``, ``dhp_seed`` and ``weights`` (absolute path or None) for ``"sim2"``.
@@ -401,8 +404,8 @@ class Scenario:
         )
 
     def reproduce_config(self) -> Any:
-        """The :class:`antislip.reproduce.ReproduceConfig` of a ``reproduce`` scenario."""
-        from antislip.reproduce import ReproduceConfig
+        """The :class:`~antislip.experiments.reproduce.ReproduceConfig` of a reproduce scenario."""
+        from antislip.experiments.reproduce import ReproduceConfig
 
         rep = self.reproduce or ReproduceSpec()
         ctl = self.controller or ControllerSpec()
@@ -575,7 +578,7 @@ def parse_assignment(text: str) -> tuple[str, Any]:
     key, sep, value = text.partition("=")
     key = key.strip()
     if not sep or not key or not all(_KEY_PART.match(p) for p in key.split(".")):
-        raise ValueError(f"--set {text!r}: expected KEY.PATH=VALUE, e.g. plant.T=0.02")
+        raise AntislipInputError(f"--set {text!r}: expected KEY.PATH=VALUE, e.g. plant.T=0.02")
     value = value.strip()
     try:
         parsed = tomllib.loads(f"v = {value}")["v"]
@@ -597,7 +600,9 @@ def _apply_overrides(raw: dict[str, Any], overrides: Mapping[str, Any]) -> None:
     for key, value in overrides.items():
         parts = key.split(".")
         if not all(_KEY_PART.match(p) for p in parts):
-            raise ValueError(f"override {key!r}: not a KEY.PATH of letters, digits, _ and -")
+            raise AntislipInputError(
+                f"override {key!r}: not a KEY.PATH of letters, digits, _ and -"
+            )
         if key in _PATH_KEYS and isinstance(value, str) and value != SIMULATION1_COMMANDS:
             value = str(Path(value).expanduser().resolve())  # relative to where you are
         for table, group in _EXCLUSIVE:
@@ -612,7 +617,7 @@ def _apply_overrides(raw: dict[str, Any], overrides: Mapping[str, Any]) -> None:
             nxt = node.setdefault(p, {})
             if not isinstance(nxt, dict):
                 where = ".".join(parts[: i + 1])
-                raise ValueError(f"override {key!r}: {where} = {_show(nxt)} is not a table")
+                raise AntislipInputError(f"override {key!r}: {where} = {_show(nxt)} is not a table")
             node = nxt
         node[parts[-1]] = value
 
@@ -623,13 +628,13 @@ def read_scenario_file(path: str | os.PathLike[str]) -> dict[str, Any]:
         with open(path, "rb") as fh:
             return tomllib.load(fh)
     except OSError as exc:
-        raise ValueError(f"cannot read scenario file ({exc.strerror or exc})") from None
+        raise AntislipInputError(f"cannot read scenario file ({exc.strerror or exc})") from None
     except UnicodeDecodeError:
-        raise ValueError("not a scenario file: not UTF-8 text") from None
+        raise AntislipInputError("not a scenario file: not UTF-8 text") from None
     except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"invalid TOML: {' '.join(str(exc).split())}") from None
+        raise AntislipInputError(f"invalid TOML: {' '.join(str(exc).split())}") from None
     except RecursionError:
-        raise ValueError("invalid TOML: nested too deeply") from None
+        raise AntislipInputError("invalid TOML: nested too deeply") from None
 
 
 def load_scenario(
@@ -651,7 +656,7 @@ def load_scenario(
         base = Path(path).resolve().parent if path is not None else Path.cwd()
         return _resolve(raw, base, os.fspath(path) if path is not None else None)
     except ValueError as exc:
-        raise ValueError(f"{where}{exc}") from None
+        raise AntislipInputError(f"{where}{exc}") from None
 
 
 def _resolve(raw: dict[str, Any], base: Path, source: str | None) -> Scenario:
@@ -660,7 +665,7 @@ def _resolve(raw: dict[str, Any], base: Path, source: str | None) -> Scenario:
     for sec in ALL_SECTIONS:
         if sec in raw and sec not in SECTIONS[kind]:
             users = [k for k in KINDS if sec in SECTIONS[k]]
-            raise ValueError(
+            raise AntislipInputError(
                 f"[{sec}] is not used by kind = {kind!r} (it belongs to kind "
                 f"{' or '.join(map(repr, users))}); remove it"
             )
@@ -705,7 +710,7 @@ def _resolve(raw: dict[str, Any], base: Path, source: str | None) -> Scenario:
         )
         n = math.ceil((scn["path"].duration + scn["extra_time"]) / T)
         if n > MAX_STEPS:
-            raise ValueError(
+            raise AntislipInputError(
                 f"path and track.extra_time take {n} steps of plant.T = {T:g} s; "
                 f"at most {MAX_STEPS}"
             )
@@ -715,8 +720,8 @@ def _resolve(raw: dict[str, Any], base: Path, source: str | None) -> Scenario:
         scn["faults"] = _record(top.sub("faults", _names(Faults)), Faults, NO_FAULTS, _FAULT_CONVS)
     if kind == "reproduce":
         rep = top.sub("reproduce", ("sim1_steps", "variants", "controllers"))
-        from antislip.reproduce import CONTROLLERS
-        from antislip.reproduce import VARIANTS as REP_VARIANTS
+        from antislip.experiments.reproduce import CONTROLLERS
+        from antislip.experiments.reproduce import VARIANTS as REP_VARIANTS
 
         scn["reproduce"] = ReproduceSpec(
             sim1_steps=rep.get("sim1_steps", lambda k, v: _int(k, v, 1, MAX_STEPS), 10_000),
@@ -731,8 +736,8 @@ def _resolve(raw: dict[str, Any], base: Path, source: str | None) -> Scenario:
 
 
 def _montecarlo(t: _Table, base: Path) -> MonteCarloSpec:
-    from antislip.montecarlo import CONTROLLERS as MC_CONTROLLERS
-    from antislip.montecarlo import STUDIES
+    from antislip.experiments.montecarlo import CONTROLLERS as MC_CONTROLLERS
+    from antislip.experiments.montecarlo import STUDIES
 
     def rng(k: str, v: object, lo_open: bool) -> tuple[float, float]:
         lo, hi = _floats(k, v, 2)
@@ -866,11 +871,11 @@ _SIM_KEYS = ("torque", "torque_steps", "torque_csv", "duration", "start")
 
 
 def _simulate(t: _Table, base: Path, T: float) -> SimulateSpec:
-    from antislip import plant
+    from antislip.model import plant
 
     given = [k for k in ("torque", "torque_steps", "torque_csv") if t.has(k)]
     if len(given) > 1:
-        raise ValueError(
+        raise AntislipInputError(
             f"simulate.{given[0]} and simulate.{given[1]}: give only one of simulate.torque, "
             "simulate.torque_steps and simulate.torque_csv"
         )
@@ -907,7 +912,9 @@ def read_command_csv(path: str | os.PathLike[str]) -> list[tuple[float, float, f
             reader = csv.reader(fh)
             header = next(reader, None)
             if header is None or [h.strip() for h in header] != ["t", "v_d", "omega_d"]:
-                raise ValueError(f"the first line must be the header t,v_d,omega_d; got {header}")
+                raise AntislipInputError(
+                    f"the first line must be the header t,v_d,omega_d; got {header}"
+                )
             for lineno, row in enumerate(reader, start=2):
                 if not row or all(not c.strip() for c in row):
                     continue
@@ -916,24 +923,28 @@ def read_command_csv(path: str | os.PathLike[str]) -> list[tuple[float, float, f
                 except ValueError:
                     vals = ()
                 if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
-                    raise ValueError(f"line {lineno}: {row} is not 3 finite numbers t,v_d,omega_d")
+                    raise AntislipInputError(
+                        f"line {lineno}: {row} is not 3 finite numbers t,v_d,omega_d"
+                    )
                 if rows and vals[0] <= rows[-1][0]:
-                    raise ValueError(f"line {lineno}: times must increase (t = {vals[0]:g})")
+                    raise AntislipInputError(
+                        f"line {lineno}: times must increase (t = {vals[0]:g})"
+                    )
                 rows.append((vals[0], vals[1], vals[2]))
     except OSError as exc:
-        raise ValueError(f"cannot read the file ({exc.strerror or exc})") from None
+        raise AntislipInputError(f"cannot read the file ({exc.strerror or exc})") from None
     except (UnicodeDecodeError, csv.Error):
-        raise ValueError("not a text CSV file") from None
+        raise AntislipInputError("not a text CSV file") from None
     if not rows:
-        raise ValueError("no command rows after the header")
+        raise AntislipInputError("no command rows after the header")
     if rows[0][0] > 0.0:
-        raise ValueError(f"the first command starts at t = {rows[0][0]:g}; it must be <= 0")
+        raise AntislipInputError(f"the first command starts at t = {rows[0][0]:g}; it must be <= 0")
     return rows
 
 
 def _learn(t: _Table, base: Path, T: float) -> LearnSpec:
     if t.has("steps") and t.has("duration"):
-        raise ValueError("learn.steps and learn.duration: give only one of them")
+        raise AntislipInputError("learn.steps and learn.duration: give only one of them")
     steps = t.get("steps", lambda k, v: _int(k, v, 1, MAX_STEPS), None)
     if steps is None:
         duration = t.get("duration", lambda k, v: _float(k, v, lo=0.0), None)
@@ -1002,7 +1013,7 @@ def _controller(
     pre_default = 10_000 if weights is None else 0
     pretrain = t.get("pretrain_steps", lambda k, v: _int(k, v, 0, MAX_STEPS), pre_default)
     if pretrain > 0 and weights is not None:
-        raise ValueError("controller.pretrain_steps and controller.weights: give only one")
+        raise AntislipInputError("controller.pretrain_steps and controller.weights: give only one")
     return ControllerSpec(name, weights, pretrain if kind == "track" else 0, dhp, pi, fuzzy)
 
 

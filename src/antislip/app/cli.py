@@ -7,7 +7,8 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-import antislip
+from antislip._version import __version__
+from antislip.errors import AntislipInputError
 
 EXIT_OK = 0
 EXIT_DIVERGED = 3
@@ -85,7 +86,7 @@ def _add_plant_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the disturbance (default 0)")
 
 
-# --- scenario files (antislip.scenario) ---------------------------------------------------------
+# --- scenario files (antislip.app.scenario) ------------------------------------------------
 
 #: Each command's flags as scenario key paths: a flag given with --scenario overrides the file.
 _SCENARIO_KEYS: dict[str, dict[str, str]] = {
@@ -144,9 +145,9 @@ def _scenario_overrides(command: str, args: argparse.Namespace, only: set[str] |
 def _cmd_resolved(args: argparse.Namespace) -> int:
     """``simulate``, ``learn``, ``reproduce``, ``montecarlo``: the flags, over ``--scenario
     FILE`` if given, resolved into one scenario and run by
-    :func:`antislip.runner.run_scenario`."""
-    from antislip.runner import run_scenario
-    from antislip.scenario import load_scenario, read_scenario_file
+    :func:`antislip.app.runner.run_scenario`."""
+    from antislip.app.runner import run_scenario
+    from antislip.app.scenario import load_scenario, read_scenario_file
 
     command = args.command
     quiet: bool = getattr(args, "quiet", False)
@@ -159,7 +160,7 @@ def _cmd_resolved(args: argparse.Namespace) -> int:
     except ValueError:
         kind = None  # load_scenario below names the file and the problem
     if isinstance(kind, str) and kind != command:
-        raise ValueError(
+        raise AntislipInputError(
             f"{args.scenario}: kind = {kind!r}; 'antislip {command} --scenario' runs kind "
             f"{command!r} (run this file with 'antislip run {args.scenario}')"
         )
@@ -169,8 +170,8 @@ def _cmd_resolved(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from antislip.runner import run_scenario
-    from antislip.scenario import load_scenario, parse_assignment
+    from antislip.app.runner import run_scenario
+    from antislip.app.scenario import load_scenario, parse_assignment
 
     overrides = dict(parse_assignment(a) for a in args.set or [])
     return run_scenario(load_scenario(args.file, overrides))
@@ -179,9 +180,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``antislip`` command."""
     parser = _Parser(
-        prog="antislip", description=antislip.__doc__.splitlines()[0] if antislip.__doc__ else None
+        prog="antislip",
+        description="adaptive critic (DHP) anti-slip velocity control of a wheeled robot.",
     )
-    parser.add_argument("--version", action="version", version=f"antislip {antislip.__version__}")
+    parser.add_argument("--version", action="version", version=f"antislip {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
     sim = sub.add_parser(

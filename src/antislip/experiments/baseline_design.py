@@ -38,15 +38,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from antislip.baselines import (
+from antislip.control.baselines import (
     FuzzyVelocityParams,
     PIParams,
     fuzzy_initial_state,
     fuzzy_rule_base,
     pi_initial_state,
 )
-from antislip.plant import PlantConfig
-from antislip.tracking import (
+from antislip.errors import AntislipInputError
+from antislip.experiments.tracking import (
     L_OMEGA,
     L_T,
     L_TL,
@@ -57,6 +57,7 @@ from antislip.tracking import (
     VelocityControllerSpec,
     velocity_response,
 )
+from antislip.model.plant import PlantConfig
 
 STEP_V = 1.0  # [m/s]
 STEP_OMEGA = 1.0  # [rad/s]
@@ -69,17 +70,6 @@ SETTLE_BAND = 0.02
 KP_GRID = np.geomspace(1.0, 300.0, 21)
 KI_GRID = np.geomspace(1.0, 3000.0, 29)
 BETA_GRID = (0.0, 0.5, 1.0)
-
-#: Outcome of :func:`design_pi` (see docs/baselines.md).
-DESIGNED_PI = PIParams(
-    kp_v=54.19820188053225, ki_v=539.5402427433298, beta_v=0.5,
-    kp_omega=54.19820188053225, ki_omega=2253.9192501065127, beta_omega=0.5,
-)  # fmt: skip
-#: Outcome of :func:`design_fuzzy` (see docs/baselines.md).
-DESIGNED_FUZZY = FuzzyVelocityParams(
-    ge_v=1.0, gd_v=10.015062835308086, gu_v=11.2524452044995, beta_v=1.0,
-    ge_omega=1.0, gd_omega=1.8066067293510748, gu_omega=19.93483799688853, beta_omega=0.5,
-)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -113,7 +103,7 @@ def step_commands(channel: str, size: float | None = None, T: float = 0.01) -> n
     elif channel == "omega":
         cmd[:, 1] = STEP_OMEGA if size is None else size
     else:
-        raise ValueError(f"unknown channel {channel!r}; allowed: v, omega")
+        raise AntislipInputError(f"unknown channel {channel!r}; allowed: v, omega")
     return cmd
 
 
@@ -130,12 +120,12 @@ def load_disturbance(channel: str, params: PlantConfig | None = None) -> np.ndar
     elif channel == "omega":
         out[on, 1] = 4.0 * b * LOAD_TORQUE / r
     else:
-        raise ValueError(f"unknown channel {channel!r}; allowed: v, omega")
+        raise AntislipInputError(f"unknown channel {channel!r}; allowed: v, omega")
     return out
 
 
 def step_metrics(log: np.ndarray, channel: str) -> StepMetrics:
-    """Metrics of a design test logged by :func:`antislip.tracking.velocity_response`."""
+    """Metrics of a design test logged by ``velocity_response``."""
     col, other, size = (L_V, L_OMEGA, STEP_V) if channel == "v" else (L_OMEGA, L_V, STEP_OMEGA)
     y = log[:, col]
     t = log[:, L_T]

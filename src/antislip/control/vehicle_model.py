@@ -11,7 +11,7 @@ with nominal values a_l = a_r = 2 T / (r M11), a_c = T m_c d / M11, c_r = -c_l =
 c_c = -T m_c d / M22 and zero offsets (M11, M22 the diagonal of eq. (14) at rho = 1). The model
 returns R(t+1), dR(t+1)/dR(t) and dR(t+1)/du(t) (step 3 of Section 3.2).
 
-"With on-line parameter update" (PAPER-NOTES) is read as recursive least squares with
+"With on-line parameter update" (reading-decisions.md) is read as recursive least squares with
 exponential forgetting on each row, fed with the measured (R(t-1), u(t-1), R(t)); the fixed
 nominal model is the other choice. Parameters are stored as theta (2 x 4): row 0 is
 (a_l, a_r, a_c, a_0), row 1 is (c_l, c_r, c_c, c_0).
@@ -22,8 +22,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from antislip.params import VehicleParams
-from antislip.slip import mass_matrix
+from antislip.model.params import VehicleParams
+from antislip.model.slip import mass_matrix
 
 N_THETA = 4
 

@@ -1,4 +1,4 @@
-"""The left-turn reference path of Section 4 (Figs. 6/7 as reconstructed in PAPER-NOTES).
+"""The left-turn reference path of Section 4 (Figs. 6/7 as reconstructed in reading-decisions.md).
 
 Geometry (start pose (0, 0, 0), heading +X): a straight along y = 0 from x = 0 to ``l1``,
 a left quarter circle of radius ``radius`` centred at (l1, radius), then a straight along
@@ -14,7 +14,7 @@ Each ramp covers ``v_ref ramp_time / 2`` of path, so ``duration = length / v_ref
 ramp_time``.
 
 Beyond the ends the geometry is extended along the first and the last straight, so a
-look-ahead point (:mod:`antislip.posture`) is defined past the end of the path.
+look-ahead point (:mod:`antislip.control.posture`) is defined past the end of the path.
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ import numpy as np
 from numba import njit
 
 from antislip import _validate
+from antislip.errors import AntislipInputError
 
 # Index of each entry in the packed path array.
 PA_L1, PA_RADIUS, PA_L2, PA_VREF, PA_RAMP = range(5)
@@ -63,7 +64,7 @@ class PathParams:
         for name in ("radius", "v_ref", "ramp_time"):
             object.__setattr__(self, name, _validate.positive(name, getattr(self, name)))
         if self.v_ref * self.ramp_time > self.length:
-            raise ValueError(
+            raise AntislipInputError(
                 f"ramp_time = {self.ramp_time} is too long: the two ramps cover "
                 f"{self.v_ref * self.ramp_time:g} m > path length {self.length:g} m; "
                 f"allowed: ramp_time <= {self.length / self.v_ref:g}"

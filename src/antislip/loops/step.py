@@ -1,14 +1,15 @@
 """One sampling instant of any closed loop: controller dispatch, faults, plant step.
 
-Every compiled loop of the package (Simulation 1 in :mod:`antislip.learn`, path tracking and
-the velocity loop in :mod:`antislip.tracking`, the batches of :mod:`antislip.batch`) calls
-:func:`closed_loop_step`, so a controller, a fault or a divergence test is written once.
+Every compiled loop of the package (Simulation 1 in :mod:`antislip.experiments.learning`,
+path tracking and the velocity loop in :mod:`antislip.experiments.tracking`, the batches of
+:mod:`antislip.experiments.batch`) calls :func:`closed_loop_step`, so a controller, a fault
+or a divergence test is written once.
 
 Velocity controllers are picked by an integer code in :func:`velocity_command`:
 
-* ``VC_DHP = 0``: :func:`antislip.dhp.dhp_step`, the adaptive critic (Section 3);
-* ``VC_FUZZY = 1``: :func:`antislip.baselines.fuzzy_velocity_control`;
-* ``VC_PI = 2``: :func:`antislip.baselines.pi_velocity_control`.
+* ``VC_DHP = 0``: :func:`antislip.control.dhp.dhp_step`, the adaptive critic (Section 3);
+* ``VC_FUZZY = 1``: :func:`antislip.control.baselines.fuzzy_velocity_control`;
+* ``VC_PI = 2``: :func:`antislip.control.baselines.pi_velocity_control`.
 
 Each has the signature ``(v, omega, v_d, omega_d, state, params, ...) -> (tau_l, tau_r)``
 with ``state`` a float64 array it may change in place (integrators, network weights).
@@ -19,13 +20,13 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from antislip.baselines import fuzzy_velocity_control, pi_velocity_control
-from antislip.dhp import S_WA, S_WV, dhp_step
-from antislip.faults import F_LOSS_TIME, actuate
-from antislip.fuzzy import RuleBaseArrays
-from antislip.integrate import plant_step
-from antislip.networks import N_WEIGHTS
-from antislip.roads import FieldArrays
+from antislip.control.baselines import fuzzy_velocity_control, pi_velocity_control
+from antislip.control.dhp import S_WA, S_WV, dhp_step
+from antislip.control.fuzzy import RuleBaseArrays
+from antislip.control.networks import N_WEIGHTS
+from antislip.loops.faults import F_LOSS_TIME, actuate
+from antislip.model.integrate import plant_step
+from antislip.model.roads import FieldArrays
 
 VC_DHP, VC_FUZZY, VC_PI = 0, 1, 2
 CONTROLLER_CODES: dict[str, int] = {"dhp": VC_DHP, "fuzzy": VC_FUZZY, "pi": VC_PI}
@@ -91,7 +92,7 @@ def closed_loop_step(
     """One sampling instant at time ``t``: measure, control, actuate, advance ``s`` by T.
 
     The controller sees the measured (v + noise_v, omega + noise_omega); the torques it
-    commands pass the actuator faults (:func:`antislip.faults.actuate`); the plant runs
+    commands pass the actuator faults (:func:`antislip.loops.faults.actuate`); the plant runs
     with ``p_lost`` (one grip cap lowered) from the fault's grip-loss time on, with ``p``
     before. Returns the torques the plant received (held over [t, t + T)).
     """

@@ -6,7 +6,7 @@ whole sampling instant: it can be called from a Python loop (a robot's control l
 compiled closed-loop kernel, and both give bit-identical results.
 
 State layout (offsets ``S_*``): action weights w_a, verification weights w_v, critic weights
-w_c (each 23, see :mod:`antislip.networks`), vehicle-model parameters theta (2 x 4) and RLS
+w_c (each 23, see :mod:`antislip.control.networks`), vehicle-model parameters theta (2 x 4) and RLS
 covariance (2 x 4 x 4), the step counter k, the previous measured R and applied u (for the
 on-line model update), and scratch space for hidden activations and gradients.
 """
@@ -16,8 +16,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from antislip.networks import N_HIDDEN, N_WEIGHTS, forward, input_jacobian, weight_gradient
-from antislip.vehicle_model import N_THETA, predict, rls_update
+from antislip.control.networks import N_HIDDEN, N_WEIGHTS, forward, input_jacobian, weight_gradient
+from antislip.control.vehicle_model import N_THETA, predict, rls_update
 
 S_WA = 0
 S_WV = S_WA + N_WEIGHTS
@@ -33,7 +33,7 @@ S_HV = S_HC + N_HIDDEN
 S_GRAD = S_HV + N_HIDDEN
 N_STATE = S_GRAD + N_WEIGHTS
 
-# Packed configuration (see antislip.controller.DHPSettings.packed).
+# Packed configuration (see antislip.control.dhp_controller.DHPSettings.packed).
 C_SIGMA_V, C_SIGMA_W, C_GAMMA, C_ALPHA, C_ETA, C_PERIOD, C_TAU_MAX, C_MODEL, C_FORGET, C_COV_MAX = (
     range(10)
 )

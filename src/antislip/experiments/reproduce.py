@@ -16,26 +16,28 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from antislip import _validate, plotting
-from antislip.controller import DHPController, DHPSettings
-from antislip.io import check_writable_dir, save_figure, write_json, write_text
-from antislip.learn import LearningRun, simulation1
-from antislip.metrics import (
+from antislip import _validate
+from antislip.control.dhp_controller import DHPController, DHPSettings
+from antislip.errors import AntislipInputError
+from antislip.experiments import plotting
+from antislip.experiments.learning import LearningRun, simulation1
+from antislip.experiments.metrics import (
     ADAPT_TOL_V,
     max_pairwise_distances,
     segment_metrics,
     tracking_summary,
 )
-from antislip.params import VehicleParams
-from antislip.plant import PlantConfig
-from antislip.roads import road
-from antislip.tracking import (
+from antislip.experiments.tracking import (
     TrackingConfig,
     TrackingResult,
     controller_by_name,
     dhp_controller_spec,
     track,
 )
+from antislip.io import check_writable_dir, save_figure, write_json, write_text
+from antislip.model.params import VehicleParams
+from antislip.model.plant import PlantConfig
+from antislip.model.roads import road
 
 ROADS = ("road1", "road2", "road3")
 VARIANTS = ("paper", "traction")
@@ -53,7 +55,7 @@ DIE_OUT_STEPS = 200  # "dies out very soon": back within tolerance 2 s after the
 
 @dataclass(frozen=True)
 class ReproduceConfig:
-    """What the reproduction runs (defaults: the paper's, as in PAPER-NOTES)."""
+    """What the reproduction runs (defaults: the paper's, as in reading-decisions.md)."""
 
     seed: int = 0
     sim1_steps: int = 10_000
@@ -69,7 +71,9 @@ class ReproduceConfig:
             PlantConfig(variant=v)
         for c in self.controllers:
             if c not in CONTROLLERS:
-                raise ValueError(f"unknown controller {c!r}; allowed: {', '.join(CONTROLLERS)}")
+                raise AntislipInputError(
+                    f"unknown controller {c!r}; allowed: {', '.join(CONTROLLERS)}"
+                )
 
 
 def run_simulation2(
@@ -89,7 +93,9 @@ def run_simulation2(
                 plant = PlantConfig(params=cfg.params, variant=variant, road=road(rd))
                 if name == "dhp":
                     if ctrl is None:
-                        raise ValueError("the dhp controller needs Simulation 1 or a weights file")
+                        raise AntislipInputError(
+                            "the dhp controller needs Simulation 1 or a weights file"
+                        )
                     spec = dhp_controller_spec(ctrl)
                 else:
                     spec = controller_by_name(name)
@@ -293,7 +299,7 @@ def render_report(metrics: dict[str, Any]) -> str:
         + f"; DHP settings alpha = {cfg['settings']['alpha']:g}, eta = {cfg['settings']['eta']:g},"
         f" model {cfg['settings']['model']}. Distances: Hausdorff (path shape) in the headline,"
         " time-aligned beside it. Every verdict below is computed from `metrics.json` by"
-        " `antislip.reproduce.verdicts`, with the thresholds quoted in its `why` column.",
+        " `antislip.experiments.reproduce.verdicts`, with the thresholds quoted in its `why` column.",
         "",
         "| claim | variant | paper | measured | verdict | why |",
         "|---|---|---|---|---|---|",
@@ -393,7 +399,7 @@ def reproduce(
             # for a scenario's controller.weights (one rule everywhere).
             loaded = DHPController.load(cfg.weights, params=cfg.params)
             if loaded.T != PlantConfig().T:
-                raise ValueError(
+                raise AntislipInputError(
                     f"{cfg.weights}: learned with T = {loaded.T:g} s; the reproduction samples"
                     f" at T = {PlantConfig().T:g} s"
                 )

@@ -1,0 +1,1 @@
+"""The command line and scenario files: schema, validation, TOML writing, runner, CLI."""

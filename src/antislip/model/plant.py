@@ -1,0 +1,269 @@
+"""Open-loop simulation of the slip model: a thin Python layer over the compiled integrator."""
+
+from __future__ import annotations
+
+import csv
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from antislip import _validate
+from antislip.errors import AntislipInputError
+from antislip.io import write_npz
+from antislip.model.integrate import N_STATE, anti_slip_factors, simulate_open_loop
+from antislip.model.params import VehicleParams, variant_code
+from antislip.model.roads import AntiSlipField, constant_field
+from antislip.model.slip import wheel_speeds
+
+
+@dataclass(frozen=True)
+class PlantConfig:
+    """Everything that defines the simulated robot and its ground.
+
+    Parameters
+    ----------
+    params : VehicleParams
+        The robot (Table 1 by default).
+    variant : {"paper", "traction"}
+        Slip model (reading-decisions.md).
+    road : AntiSlipField
+        rho(x, y); a dry road (rho = 1) by default.
+    T : float
+        Sampling interval [s] (0.01 in the paper).
+    substeps : int
+        RK4 sub-steps per sampling interval.
+    disturbance : tuple of float
+        Bounds (a_v [N], a_omega [N m]) of a disturbance term of eq. (17), drawn uniformly in
+        [-a, a] for each sampling interval from ``seed`` and held over it; (0, 0) = none.
+    seed : int
+        Seed of the disturbance stream.
+    """
+
+    params: VehicleParams = field(default_factory=VehicleParams)
+    variant: str = "paper"
+    road: AntiSlipField = field(default_factory=lambda: constant_field(1.0))
+    T: float = 0.01
+    substeps: int = 2
+    disturbance: tuple[float, float] = (0.0, 0.0)
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        variant_code(self.variant)
+        object.__setattr__(self, "T", _validate.positive("T", self.T))
+        object.__setattr__(self, "substeps", _validate.positive_int("substeps", self.substeps))
+        a = tuple(
+            _validate.non_negative(f"disturbance[{i}]", d) for i, d in enumerate(self.disturbance)
+        )
+        if len(a) != 2:
+            raise AntislipInputError(f"disturbance needs 2 bounds (a_v, a_omega); got {len(a)}")
+        object.__setattr__(self, "disturbance", a)
+
+    @property
+    def variant_code(self) -> int:
+        """Integer code of the slip variant for the kernels."""
+        return variant_code(self.variant)
+
+    def disturbance_sequence(self, n: int) -> np.ndarray:
+        """The (n, 2) disturbance samples (h_v, h_omega) for n sampling intervals."""
+        out = np.zeros((n, 2))
+        if self.disturbance != (0.0, 0.0):
+            rng = np.random.default_rng(np.random.SeedSequence(self.seed))
+            out[:] = rng.uniform(-1.0, 1.0, size=(n, 2)) * np.asarray(self.disturbance)
+        return out
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A simulated run sampled at t = k T: the record every simulation returns.
+
+    ``tau_l[k], tau_r[k]`` are the torques held over [k T, (k+1) T); the last entry repeats the
+    final held value. ``wheel_l, wheel_r`` are wheel angular velocities from eq. (9) [rad/s].
+    """
+
+    time: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    theta: np.ndarray
+    v: np.ndarray
+    omega: np.ndarray
+    wheel_l: np.ndarray
+    wheel_r: np.ndarray
+    rho_l: np.ndarray
+    rho_r: np.ndarray
+    tau_l: np.ndarray
+    tau_r: np.ndarray
+
+    FIELDS = (
+        "time",
+        "x",
+        "y",
+        "theta",
+        "v",
+        "omega",
+        "wheel_l",
+        "wheel_r",
+        "rho_l",
+        "rho_r",
+        "tau_l",
+        "tau_r",
+    )
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """All series by name."""
+        return {k: getattr(self, k) for k in self.FIELDS}
+
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Write the series to ``path`` (npz, atomically)."""
+        return write_npz(path, self.arrays())
+
+
+def initial_state(
+    x: float = 0.0, y: float = 0.0, theta: float = 0.0, v: float = 0.0, omega: float = 0.0
+) -> np.ndarray:
+    """A plant state vector (x, y, theta, v, omega), validated finite."""
+    return _validate.finite_array("initial state", [x, y, theta, v, omega])
+
+
+def simulate(
+    torques: np.ndarray,
+    config: PlantConfig | None = None,
+    state0: np.ndarray | None = None,
+) -> Trajectory:
+    """Drive the robot open loop with held torques ``torques[k] = (tau_l, tau_r)`` [N m].
+
+    Returns the :class:`Trajectory` at the ``len(torques) + 1`` sampling instants.
+    """
+    cfg = config or PlantConfig()
+    u = _validate.finite_array("torques", torques, (2,))
+    if u.ndim != 2 or u.shape[0] < 1:
+        raise AntislipInputError(f"torques must have shape (N, 2) with N >= 1; got {u.shape}")
+    s0 = (
+        initial_state()
+        if state0 is None
+        else _validate.finite_array("initial state", state0, (N_STATE,))
+    )
+    p = cfg.params.packed()
+    fa = cfg.road.arrays
+    states = simulate_open_loop(
+        s0, u, cfg.disturbance_sequence(u.shape[0]), p, cfg.variant_code, fa, cfg.T, cfg.substeps
+    )
+    return trajectory_from_states(states, u, cfg)
+
+
+def trajectory_from_states(states: np.ndarray, torques: np.ndarray, cfg: PlantConfig) -> Trajectory:
+    """Fill in the derived series (rho, wheel speeds) of a state history."""
+    p = cfg.params.packed()
+    fa = cfg.road.arrays
+    n = states.shape[0]
+    rho = np.empty((n, 2))
+    wheels = np.empty((n, 2))
+    for k in range(n):
+        x, y, th, v, w = states[k]
+        rl, rr, _, _ = anti_slip_factors(x, y, th, v, w, p, fa)
+        rho[k] = rl, rr
+        wheels[k] = wheel_speeds(v, w, rl, rr, p)
+    tau = np.vstack([torques, torques[-1:]])[:n]
+    return Trajectory(
+        time=np.arange(n) * cfg.T,
+        x=states[:, 0].copy(),
+        y=states[:, 1].copy(),
+        theta=states[:, 2].copy(),
+        v=states[:, 3].copy(),
+        omega=states[:, 4].copy(),
+        wheel_l=wheels[:, 0].copy(),
+        wheel_r=wheels[:, 1].copy(),
+        rho_l=rho[:, 0].copy(),
+        rho_r=rho[:, 1].copy(),
+        tau_l=tau[:, 0].copy(),
+        tau_r=tau[:, 1].copy(),
+    )
+
+
+# --- torque profiles ---------------------------------------------------------------------
+
+
+def constant_torques(tau_l: float, tau_r: float, n: int) -> np.ndarray:
+    """``n`` intervals of the same torque pair."""
+    tl = _validate.finite("tau_l", tau_l)
+    tr = _validate.finite("tau_r", tau_r)
+    return np.tile([tl, tr], (_validate.positive_int("steps", n), 1))
+
+
+def stepped_torques(breakpoints: list[tuple[float, float, float]], n: int, T: float) -> np.ndarray:
+    """Piecewise-constant torques: each ``(t_start, tau_l, tau_r)`` holds from ``t_start`` on.
+
+    The first breakpoint must start at t <= 0 and the start times must increase.
+    """
+    if not breakpoints:
+        raise AntislipInputError("a stepped torque profile needs at least one (t, tau_l, tau_r)")
+    ts = [_validate.finite("step time", b[0]) for b in breakpoints]
+    if ts[0] > 0.0:
+        raise AntislipInputError(
+            f"the first torque step starts at t = {ts[0]}; it must start at t <= 0"
+        )
+    if any(b <= a for a, b in zip(ts, ts[1:], strict=False)):
+        raise AntislipInputError(f"torque step times {ts} must be strictly increasing")
+    vals = np.array(
+        [[_validate.finite("tau_l", b[1]), _validate.finite("tau_r", b[2])] for b in breakpoints]
+    )
+    t = np.arange(_validate.positive_int("steps", n)) * T
+    idx = np.searchsorted(np.asarray(ts), t + 1e-12 * T, side="right") - 1
+    return vals[idx]
+
+
+def parse_steps(spec: str) -> list[tuple[float, float, float]]:
+    """Parse ``"t:tau_l,tau_r;t:tau_l,tau_r;..."`` into breakpoints."""
+    out = []
+    for part in spec.split(";"):
+        part = part.strip()
+        if not part:
+            continue
+        try:
+            t, rest = part.split(":")
+            tl, tr = rest.split(",")
+            out.append((float(t), float(tl), float(tr)))
+        except ValueError:
+            raise AntislipInputError(
+                f"torque step {part!r} is not of the form t:tau_l,tau_r"
+            ) from None
+    return out
+
+
+def read_torque_csv(path: str | os.PathLike[str]) -> list[tuple[float, float, float]]:
+    """Read breakpoints from a CSV with the header ``t,tau_l,tau_r`` (held until the next row)."""
+    rows: list[tuple[float, float, float]] = []
+    try:
+        with open(path, newline="") as fh:
+            reader = csv.reader(fh)
+            header = next(reader, None)
+            if header is None or [h.strip() for h in header] != ["t", "tau_l", "tau_r"]:
+                raise AntislipInputError(
+                    f"{path}: the first line must be the header t,tau_l,tau_r; got {header}"
+                )
+            for lineno, row in enumerate(reader, start=2):
+                if not row or all(not c.strip() for c in row):
+                    continue
+                if len(row) != 3:
+                    raise AntislipInputError(
+                        f"{path}, line {lineno}: expected 3 values t,tau_l,tau_r; got {len(row)}"
+                    )
+                try:
+                    vals = tuple(float(c) for c in row)
+                except ValueError:
+                    raise AntislipInputError(
+                        f"{path}, line {lineno}: {row} are not all numbers"
+                    ) from None
+                if not all(np.isfinite(vals)):
+                    raise AntislipInputError(f"{path}, line {lineno}: {row} has a non-finite value")
+                rows.append((vals[0], vals[1], vals[2]))
+    except OSError as exc:
+        raise AntislipInputError(
+            f"{path}: cannot read torque file ({exc.strerror or exc})"
+        ) from None
+    except UnicodeDecodeError:
+        raise AntislipInputError(f"{path}: not a text CSV file") from None
+    if not rows:
+        raise AntislipInputError(f"{path}: no torque rows after the header")
+    return rows
