@@ -112,7 +112,7 @@ def main() -> None:
         for rname in ("road1", "road2", "road3"):
             cfg = TrackingConfig(plant=PlantConfig(variant=variant, road=road(rname)))
             res = track(specs[name], cfg)
-            dev = res.path_deviation()
+            dev = path_deviation(res)
             xy[rname] = np.column_stack([res.x, res.y])
             end = float(np.hypot(res.x[-1] - 9.0, res.y[-1] - 11.0))
             tau = float(np.max(np.abs(np.column_stack([res.tau_l, res.tau_r]))))

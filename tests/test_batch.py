@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numba
 import numpy as np
 import pytest
@@ -14,15 +16,18 @@ from antislip.experiments.batch import (
     run_batch,
     simulation1_batch,
 )
-from antislip.experiments.learning import STATUS_OK, run_learning, simulation1, simulation1_commands
+from antislip.experiments.learning import run_learning, simulation1, simulation1_commands
 from antislip.experiments.metrics import time_aligned_distance, tracking_summary
 from antislip.experiments.tracking import (
+    TRACKING_SERIES,
     VC_DHP,
     TrackingConfig,
     VelocityControllerSpec,
     controller_by_name,
     track,
 )
+from antislip.loops.log import log_series
+from antislip.loops.step import STATUS_OK
 from antislip.model.plant import PlantConfig
 from antislip.model.roads import five_band_field, road
 
@@ -71,12 +76,16 @@ def test_batch_equals_single_runs_bit_for_bit_for_1_and_2_threads(learned):
                 _, seed, st, pc = how
                 ctrl = DHPController(st, pc.params, pc.T, seed)
                 one = run_learning(ctrl, simulation1_commands(STEPS, pc.T), pc)
-                for col, name in ((4, "v"), (5, "omega"), (6, "v_d"), (7, "omega_d"), (8, "tau_l")):
-                    np.testing.assert_array_equal(log[:, col], one.series[name])
+                got = log_series(log)
+                for name in ("v", "omega", "v_d", "omega_d", "tau_l", "utility"):
+                    np.testing.assert_array_equal(got[name], one.series[name])
             else:
                 _, spec, pc = how
                 ref = track(spec, TrackingConfig(plant=pc, extra_time=0.0))
-                np.testing.assert_array_equal(log, ref.log[:900])
+                got = log_series(log, TRACKING_SERIES)
+                np.testing.assert_array_equal(
+                    np.column_stack([got[n] for n in ref.series]), ref.as_array()[:900]
+                )
 
 
 def test_simulation1_summaries_equal_the_metrics_of_full_runs():
@@ -105,16 +114,14 @@ def test_tracking_summaries_equal_metrics_from_the_logs(learned):
     cfg = TrackingConfig()
     for i, r in enumerate(tracking):
         single = track(r.controller, TrackingConfig(plant=r.plant, extra_time=0.0))
-        trimmed = type(single)(single.controller, single.road, single.variant,
-                               res.logs[i], single.final_state, single.config)  # fmt: skip
+        trimmed = replace(single, series=log_series(res.logs[i], TRACKING_SERIES))
         m = tracking_summary(trimmed)
         assert_allclose(res.rms_v_error[i], m["rms_v_error"], rtol=1e-12)
         assert_allclose(res.rms_omega_error[i], m["rms_omega_error"], rtol=1e-12)
         assert_allclose(res.max_path_deviation[i], m["max_path_deviation"], rtol=1e-12)
         assert_allclose(res.final_position[i], m["final_position"], rtol=0, atol=0)
         assert res.max_abs_torque[i] == m["max_abs_torque"]
-        first = type(single)(single.controller, single.road, single.variant,
-                             base.logs[0], single.final_state, single.config)  # fmt: skip
+        first = replace(single, series=log_series(base.logs[0], TRACKING_SERIES))
         assert_allclose(res.max_distance[i], time_aligned_distance(trimmed, first), rtol=1e-12)
     assert cfg.n_steps > 900
 
@@ -128,7 +135,7 @@ def test_a_diverging_run_is_reported_and_the_others_finish():
     assert b.status[0] == STATUS_OK and b.status[2] == STATUS_OK
     assert np.isfinite(b.rms_v_error[[0, 2]]).all()
     _, alone = simulation1(seed=1, steps=STEPS, settings=bad)
-    assert alone.status == f"diverged at step {b.status[1]}"
+    assert alone.status_text == f"diverged at step {b.status[1]}"
     ok = simulation1_batch([0, 2], steps=STEPS)
     np.testing.assert_array_equal(ok.rms_v_error, b.rms_v_error[[0, 2]])
 

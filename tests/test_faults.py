@@ -83,7 +83,7 @@ from antislip.model.roads import road  # noqa: E402
 def test_no_faults_leave_a_tracking_run_as_it_was() -> None:
     a = track("pi", TrackingConfig(extra_time=0.0))
     b = track("pi", TrackingConfig(extra_time=0.0, faults=Faults()))
-    assert np.array_equal(a.log, b.log) and a.status == b.status == "ok"
+    assert np.array_equal(a.as_array(), b.as_array()) and a.status == b.status == "ok"
 
 
 def test_grip_loss_sets_one_wheel_to_the_low_factor_from_its_time_on() -> None:
@@ -114,13 +114,13 @@ def test_noise_is_seen_by_the_controller_only_and_is_seeded() -> None:
     a = track("fuzzy", TrackingConfig(extra_time=0.0, faults=f))
     b = track("fuzzy", TrackingConfig(extra_time=0.0, faults=f))
     c = track("fuzzy", TrackingConfig(extra_time=0.0))
-    assert np.array_equal(a.log, b.log)
+    assert np.array_equal(a.as_array(), b.as_array())
     assert not np.array_equal(a.tau_l, c.tau_l)
 
 
 def test_closed_loop_step_measures_with_noise_and_steps_the_true_state() -> None:
-    from antislip.control.baselines import pi_initial_state
-    from antislip.experiments.tracking import fuzzy_rule_base, pi_controller
+    from antislip.control.baselines import fuzzy_rule_base, pi_initial_state
+    from antislip.control.spec import pi_controller
     from antislip.loops.step import VC_PI, closed_loop_step, velocity_command
     from antislip.model.integrate import plant_step
 
@@ -149,10 +149,10 @@ def test_a_diverging_tracking_run_stops_and_keeps_its_rows() -> None:
     ctrl = DHPController(DHPSettings(eta=1e3), seed=1)
     spec = VelocityControllerSpec("dhp", VC_DHP, ctrl.settings.packed(), ctrl.state.copy())
     res = track(spec, TrackingConfig())
-    assert res.status.startswith("diverged at step ")
-    k = int(res.status.rsplit(" ", 1)[1])
-    assert res.log.shape[0] == k + 1
-    assert np.all(np.isfinite(res.log[:k]))
+    assert res.status_text.startswith("diverged at step ")
+    k = int(res.status_text.rsplit(" ", 1)[1])
+    assert len(res) == k + 1
+    assert np.all(np.isfinite(res.as_array()[:k]))
 
 
 def test_learning_split_with_noise_equals_the_unsplit_run(tmp_path: object) -> None:

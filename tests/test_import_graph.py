@@ -21,6 +21,7 @@ HELPERS = {
     "antislip.io",
     "antislip.names",
     "antislip._version",
+    "antislip.result",
 }
 #: About 500 lines is where a module stops being readable in one sitting.
 MAX_LINES = 520

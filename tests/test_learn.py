@@ -14,7 +14,7 @@ import pytest
 from antislip.app import cli
 from antislip.control.dhp_controller import DHPController, DHPSettings
 from antislip.experiments.learning import (
-    LOG_NAMES,
+    LEARNING_SERIES,
     run_learning,
     simulation1,
     simulation1_commands,
@@ -50,7 +50,7 @@ def test_split_run_with_save_and_load_equals_the_unsplit_run(model: str, tmp_pat
     second = run_learning(second_ctrl, rest_cmds, plant, state0=first.final_plant_state, k0=n1)
 
     assert whole.status == first.status == second.status == "ok"
-    for name in LOG_NAMES:
+    for name in LEARNING_SERIES:
         joined = np.concatenate([first.series[name], second.series[name]])
         assert np.array_equal(joined, whole.series[name]), name
     for name in ("weight_steps", "action_weights", "verification_weights"):
@@ -100,7 +100,7 @@ def test_short_learn_run_reports_without_a_traceback(
 def test_simulation1_is_deterministic_in_process() -> None:
     _, r1 = simulation1(seed=3, steps=2000)
     _, r2 = simulation1(seed=3, steps=2000)
-    for name in LOG_NAMES:
+    for name in LEARNING_SERIES:
         assert np.array_equal(r1.series[name], r2.series[name])
     assert np.array_equal(r1.action_weights, r2.action_weights)
     assert r1.metrics == r2.metrics
@@ -170,10 +170,10 @@ def test_console_script_rejects_gamma_2(tmp_path: Path) -> None:
 # -- divergence ---------------------------------------------------------------------------------
 def test_diverging_run_keeps_what_it_logged() -> None:
     _, run = simulation1(seed=0, steps=3000, settings=DHPSettings(eta=1e3))
-    assert run.status.startswith("diverged at step ")
-    k = int(run.status.rsplit(" ", 1)[1])
+    assert run.status_text.startswith("diverged at step ")
+    k = int(run.status_text.rsplit(" ", 1)[1])
     assert 0 < k < 3000
-    for name in LOG_NAMES:
+    for name in LEARNING_SERIES:
         assert run.series[name].shape == (k + 1,), name
         assert np.all(np.isfinite(run.series[name])), name
     assert run.series["time"][-1] == pytest.approx(k * T)

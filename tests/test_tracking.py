@@ -10,6 +10,7 @@ from antislip.experiments.tracking import (
     VC_DHP,
     TrackingConfig,
     VelocityControllerSpec,
+    path_deviation,
     track,
 )
 from antislip.model.plant import PlantConfig
@@ -32,11 +33,11 @@ def test_segments_in_paper_order(controller: str, name: str, expected: list) -> 
 def test_log_layout_and_determinism() -> None:
     a = track("pi")
     b = track("pi")
-    np.testing.assert_array_equal(a.log, b.log)
-    assert a.log.shape[1] == len(LOG_COLUMNS)
+    np.testing.assert_array_equal(a.as_array(), b.as_array())
+    assert a.as_array().shape[1] == len(LOG_COLUMNS) - 1  # all but U(t)
     np.testing.assert_allclose(np.diff(a.time), 0.01, atol=1e-12)
     assert np.all(np.abs(a.tau_l) <= 30.0) and np.all(np.abs(a.tau_r) <= 30.0)
-    assert a.path_deviation().max() < 0.05  # road 1: follows the path
+    assert path_deviation(a).max() < 0.05  # road 1: follows the path
 
 
 def test_dhp_in_the_velocity_loop_is_the_learning_loop() -> None:
@@ -49,10 +50,10 @@ def test_dhp_in_the_velocity_loop_is_the_learning_loop() -> None:
     cmd = simulation1_commands(800)
     ctrl = DHPController(seed=5)
     spec = VelocityControllerSpec("dhp", VC_DHP, ctrl.settings.packed(), ctrl.state.copy())
-    log = velocity_response(spec, cmd)
+    loop = velocity_response(spec, cmd)
     run = run_learning(ctrl, cmd)
-    assert np.array_equal(log[:, LOG_COLUMNS.index("v")], run.series["v"])
-    assert np.array_equal(log[:, LOG_COLUMNS.index("tau_r")], run.series["tau_r"])
+    assert np.array_equal(loop.v, run.series["v"])
+    assert np.array_equal(loop.tau_r, run.series["tau_r"])
 
 
 def test_bad_inputs_raise() -> None:

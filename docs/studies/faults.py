@@ -66,7 +66,7 @@ def main() -> None:
                 )
                 res = track(spec, cfg)
                 end_err = math.hypot(res.x[-1] - END[0], res.y[-1] - END[1])
-                max_dev = float(np.max(res.path_deviation()))
+                max_dev = float(np.max(path_deviation(res)))
                 stable = res.status == "ok" and max_dev < 1.0
                 rows.append(
                     (

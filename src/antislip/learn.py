@@ -5,21 +5,21 @@ Scripts written against the flat layout keep working; new code imports from
 """
 
 from antislip.experiments.learning import (
-    LearningRun,
     learning_metrics,
     run_learning,
+    run_status,
     simulation1,
     simulation1_commands,
-    velocity_learning_loop,
     weights_settled_step,
+    write_learning_files,
 )
 
 __all__ = [
-    "LearningRun",
     "learning_metrics",
     "run_learning",
+    "run_status",
     "simulation1",
     "simulation1_commands",
-    "velocity_learning_loop",
     "weights_settled_step",
+    "write_learning_files",
 ]

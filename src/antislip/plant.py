@@ -6,7 +6,6 @@ Scripts written against the flat layout keep working; new code imports from
 
 from antislip.model.plant import (
     PlantConfig,
-    Trajectory,
     constant_torques,
     initial_state,
     parse_steps,
@@ -18,7 +17,6 @@ from antislip.model.plant import (
 
 __all__ = [
     "PlantConfig",
-    "Trajectory",
     "constant_torques",
     "initial_state",
     "parse_steps",

@@ -17,12 +17,10 @@ from antislip.experiments.tracking import (
     controller_by_name,
     dhp_controller_spec,
     fuzzy_controller,
+    path_deviation,
     path_point,
     pi_controller,
-    run_tracking,
-    run_velocity_loop,
     track,
-    velocity_command,
     velocity_response,
 )
 
@@ -39,11 +37,9 @@ __all__ = [
     "controller_by_name",
     "dhp_controller_spec",
     "fuzzy_controller",
-    "pi_controller",
+    "path_deviation",
     "path_point",
-    "run_tracking",
-    "run_velocity_loop",
+    "pi_controller",
     "track",
-    "velocity_command",
     "velocity_response",
 ]

@@ -299,11 +299,13 @@ class PIController:
         """Zero the integrators."""
         self.state = pi_initial_state()
 
-    def __call__(self, v: float, omega: float, v_d: float, omega_d: float) -> tuple[float, float]:
+    def step(self, v: float, omega: float, v_d: float, omega_d: float) -> tuple[float, float]:
         """(tau_l, tau_r) [N m] for measured (v, omega) and commanded (v_d, omega_d)."""
         x = _validate.finite_array("velocities", [v, omega, v_d, omega_d])
         tl, tr = pi_velocity_control(x[0], x[1], x[2], x[3], self.state, self._p)
         return float(tl), float(tr)
+
+    __call__ = step
 
 
 class FuzzyVelocityController:
@@ -319,8 +321,10 @@ class FuzzyVelocityController:
         """Zero the stored torques and errors."""
         self.state = fuzzy_initial_state()
 
-    def __call__(self, v: float, omega: float, v_d: float, omega_d: float) -> tuple[float, float]:
+    def step(self, v: float, omega: float, v_d: float, omega_d: float) -> tuple[float, float]:
         """(tau_l, tau_r) [N m] for measured (v, omega) and commanded (v_d, omega_d)."""
         x = _validate.finite_array("velocities", [v, omega, v_d, omega_d])
         tl, tr = fuzzy_velocity_control(x[0], x[1], x[2], x[3], self.state, self._p, self._rb)
         return float(tl), float(tr)
+
+    __call__ = step

@@ -221,6 +221,12 @@ class DHPController:
                     f"controller state has shape {arr.shape}; expected ({N_STATE},)"
                 )
             self.state = arr
+        self._state0 = self.state.copy()
+
+    def reset(self) -> None:
+        """Return to the weights (and model) the controller was created or loaded with."""
+        self.state = self._state0.copy()
+        self._diag[:] = 0.0
 
     # -- stepping ---------------------------------------------------------------------------
     def step(

@@ -3,8 +3,8 @@
 They are the outcome of the design procedure of
 :mod:`antislip.experiments.baseline_design` (a step and a load on road 1 only, at most 5 %
 overshoot, no saturation; ``docs/baselines.md``), run once and written down here so that
-the controllers do not depend on the experiment that designed them. A test re-runs the
-procedure and checks that it still gives these numbers.
+the controllers do not depend on the experiment that designed them;
+``docs/make_baselines.py`` re-runs the procedure and says whether it still gives them.
 """
 
 from __future__ import annotations

@@ -47,17 +47,13 @@ from antislip.control.baselines import (
 )
 from antislip.errors import AntislipInputError
 from antislip.experiments.tracking import (
-    L_OMEGA,
-    L_T,
-    L_TL,
-    L_TR,
-    L_V,
     VC_FUZZY,
     VC_PI,
     VelocityControllerSpec,
     velocity_response,
 )
 from antislip.model.plant import PlantConfig
+from antislip.result import RunResult
 
 STEP_V = 1.0  # [m/s]
 STEP_OMEGA = 1.0  # [rad/s]
@@ -124,11 +120,11 @@ def load_disturbance(channel: str, params: PlantConfig | None = None) -> np.ndar
     return out
 
 
-def step_metrics(log: np.ndarray, channel: str) -> StepMetrics:
-    """Metrics of a design test logged by ``velocity_response``."""
-    col, other, size = (L_V, L_OMEGA, STEP_V) if channel == "v" else (L_OMEGA, L_V, STEP_OMEGA)
-    y = log[:, col]
-    t = log[:, L_T]
+def step_metrics(run: RunResult, channel: str) -> StepMetrics:
+    """Metrics of a design test run by ``velocity_response``."""
+    col, other, size = ("v", "omega", STEP_V) if channel == "v" else ("omega", "v", STEP_OMEGA)
+    y = run.series[col]
+    t = run.time
     dt = t[1] - t[0]
     err = size - y
     pre = t < LOAD_TIME - 1e-9
@@ -142,8 +138,8 @@ def step_metrics(log: np.ndarray, channel: str) -> StepMetrics:
         settling_time=ts,
         recovery_time=tr,
         iae=float(np.sum(np.abs(err)) * dt),
-        peak_torque=float(np.max(np.abs(log[:, [L_TL, L_TR]]))),
-        cross_coupling=float(np.max(np.abs(log[:, other]))),
+        peak_torque=float(max(np.max(np.abs(run.tau_l)), np.max(np.abs(run.tau_r)))),
+        cross_coupling=float(np.max(np.abs(run.series[other]))),
         final_error=float(abs(err[-1])),
     )
 

@@ -10,11 +10,13 @@ vehicles, controllers (DHP, fuzzy, PI) and controller settings, each either
   :func:`antislip.experiments.tracking.track` runs it.
 
 :func:`run_batch` packs a chunk of runs into arrays (one row per run, rows padded to the
-longest), and :func:`batch_kernel` runs the rows with ``prange``. Runs share nothing mutable,
-so every run is bit-identical to the same run done alone, whatever the thread count. A run
-keeps per-run summaries (columns ``S_*``), accumulated step by step in the kernel; its full
-log (the columns of :data:`antislip.experiments.tracking.LOG_COLUMNS`) only if asked (``keep_log``).
-Memory is O(runs x summary columns) plus one chunk's inputs, not O(runs x steps).
+longest), and :func:`antislip.loops.kernel.batch_kernel` runs the rows with ``prange``, each
+through the same loop kernel a single run uses. Runs share nothing mutable, so every run is
+bit-identical to the same run done alone, whatever the thread count. A run keeps per-run
+summaries (:data:`antislip.loops.log.SUMMARY_FIELDS`), accumulated step by step in the
+kernel; its full log only if asked (``keep_log``). Memory is O(runs x summary fields) plus
+one chunk's inputs, not O(runs x steps). :meth:`BatchResult.to_pandas` gives the table of
+runs x metrics, :meth:`BatchResult.run` one member as a :class:`~antislip.result.RunResult`.
 
 A run stops at the first step after which a state or DHP weight is non-finite or |v|,
 |omega| exceed the bounds of :mod:`antislip.loops.step`; its status is that step, and the
@@ -23,261 +25,55 @@ other runs go on.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numba
 import numpy as np
-from numba import njit, prange
 
 from antislip import _validate
 from antislip.control.baselines import fuzzy_rule_base
-from antislip.control.dhp import N_DIAG, S_WA
-from antislip.control.dhp_controller import DHPSettings, initial_state
-from antislip.control.fuzzy import RuleBaseArrays
-from antislip.control.networks import N_WEIGHTS
-from antislip.control.path import PathParams, reference_at_time
-from antislip.control.posture import PostureParams, posture_command, posture_rule_base
+from antislip.control.dhp_controller import DHPSettings
+from antislip.control.posture import posture_rule_base
+from antislip.control.spec import VelocityControllerSpec, dhp_controller
 from antislip.errors import AntislipInputError
-from antislip.experiments.learning import (
-    SETTLE_FROM,
-    SETTLE_TOL,
-    SETTLE_WINDOW,
-    STATUS_OK,
-    SUCCESS_RMS,
-    simulation1_commands,
-)
-from antislip.experiments.tracking import (
-    L_TL,
-    L_TR,
-    N_LOG,
-    VC_DHP,
-    TrackingConfig,
-    VelocityControllerSpec,
-    _log_row,
-)
+from antislip.experiments.learning import SETTLE_FROM, SUCCESS_RMS, simulation1_commands
+from antislip.experiments.tracking import TrackingConfig
 from antislip.loops.faults import NO_FAULTS, Faults
-from antislip.loops.step import closed_loop_step, diverged, plant_params_at
-from antislip.model.integrate import anti_slip_factors
-from antislip.model.params import VehicleParams
+from antislip.loops.kernel import batch_kernel
+from antislip.loops.log import (
+    N_LOG,
+    N_SUMMARY,
+    S_MAX_DEV,
+    S_MAX_DIST,
+    S_MAX_TAU,
+    S_MAX_V,
+    S_MAX_W,
+    S_N_ERR,
+    S_SETTLED,
+    S_SSE_V,
+    S_SSE_V1000,
+    S_SSE_W,
+    S_SSE_W1000,
+    S_STATUS,
+    S_STEPS,
+    S_X_END,
+    S_Y_END,
+    SUMMARY_FIELDS,
+    log_series,
+)  # fmt: skip
+from antislip.loops.step import STATUS_OK
 from antislip.model.plant import PlantConfig
+from antislip.result import RunResult, status_of
 
 TASKS = ("simulation1", "tracking")
-TASK_SIM1, TASK_TRACKING = 0, 1
-
-# Integer spec columns of a run.
-I_TASK, I_CODE, I_VARIANT, I_SUBSTEPS, I_STEPS, I_CMD, I_LOG, I_REF, I_REFLEN, I_DEC = range(10)
-N_ISPEC = 10
 
 #: Weights are sampled for the settling step every DECIMATION steps (run_learning's default).
 DECIMATION = 10
 
-# Summary columns. Simulation 1: errors over steps SETTLE_FROM.. and the first 1000 steps,
-# the weights' settling step (-1: not settled; nan: not a DHP run). Tracking: errors over
-# the whole run, path deviation, distance to the reference trajectory (nan: none given).
-(
-    S_STATUS, S_STEPS, S_SSE_V, S_SSE_W, S_N_ERR, S_SSE_V1000, S_SSE_W1000, S_MAX_V, S_MAX_W,
-    S_SETTLED, S_MAX_DEV, S_MAX_DIST, S_X_END, S_Y_END, S_MAX_TAU,
-) = range(15)  # fmt: skip
-N_SUMMARY = 15
-
-
-# --- kernels -------------------------------------------------------------------------------
-
-
-@njit(cache=True)
-def distance_to_path(x: float, y: float, pa: np.ndarray) -> float:
-    """Distance [m] from (x, y) to the (infinitely extended) reference path of ``pa``."""
-    l1, rad = pa[0], pa[1]
-    d1 = abs(y) if x <= l1 else math.hypot(x - l1, y)
-    d2 = abs(math.hypot(x - l1, y - rad) - rad) if (x >= l1 and y <= rad) else math.inf
-    d3 = abs(x - l1 - rad) if y >= rad else math.hypot(x - l1 - rad, y - rad)
-    return min(d1, min(d2, d3))
-
-
-@njit(cache=True)
-def _window_range(ring: np.ndarray, count: int) -> float:
-    """Largest (max - min) over the weights of the first ``count`` rows of ``ring``."""
-    worst = 0.0
-    for j in range(ring.shape[1]):
-        lo = ring[0, j]
-        hi = lo
-        for r in range(1, count):
-            w = ring[r, j]
-            lo = min(lo, w)
-            hi = max(hi, w)
-        worst = max(worst, hi - lo)
-    return worst
-
-
-@njit(cache=True)
-def run_one(
-    ispec: np.ndarray,
-    T: float,
-    s: np.ndarray,
-    cstate: np.ndarray,
-    cparams: np.ndarray,
-    vrb: RuleBaseArrays,
-    p: np.ndarray,
-    field_arrays: np.ndarray,
-    commands: np.ndarray,
-    pa: np.ndarray,
-    pp: np.ndarray,
-    prb: RuleBaseArrays,
-    ref: np.ndarray,
-    p_lost: np.ndarray,
-    faults: np.ndarray,
-    log: np.ndarray,
-    out: np.ndarray,
-) -> None:
-    """One run of a batch (``s``, ``cstate`` in place; summaries into ``out``, see ``S_*``).
-
-    ``ref`` is the (x, y) trajectory the tracking distance is measured against (0 rows:
-    none); ``log`` gets the full log if it has rows.
-    """
-    task = ispec[I_TASK]
-    code = ispec[I_CODE]
-    variant = ispec[I_VARIANT]
-    substeps = ispec[I_SUBSTEPS]
-    n = ispec[I_STEPS]
-    dec = ispec[I_DEC]
-    keep = log.shape[0] > 0
-    n_ref = ref.shape[0]
-    diag = np.zeros(N_DIAG)
-    out[:] = 0.0
-    out[S_STATUS] = STATUS_OK
-    out[S_SETTLED] = np.nan
-    out[S_MAX_DIST] = np.nan if n_ref == 0 else 0.0
-    out[S_MAX_DEV] = np.nan if task == TASK_SIM1 else 0.0
-    # Settling of the action weights (learn.weights_settled_step, computed on line): a ring
-    # of the last `rows + 1` samples; a window is judged when its last sample arrives.
-    settle = task == TASK_SIM1 and code == VC_DHP
-    rows = max(1, SETTLE_WINDOW // dec)  # as learn.weights_settled_step
-    ring = np.empty((rows + 1 if settle else 1, N_WEIGHTS))
-    n_logged = 0
-    last_bad = -1
-    for k in range(n):
-        x, y, v, w = s[0], s[1], s[3], s[4]
-        if task == TASK_SIM1:
-            vd = commands[k, 0]
-            wd = commands[k, 1]
-            ex = 0.0
-            ey = 0.0
-        else:
-            vd, wd, ex, ey = posture_command(x, y, s[2], k * T, pa, pp, prb)
-        if keep:
-            pk = plant_params_at(k * T, faults, p, p_lost)
-            rl, rr, _, _ = anti_slip_factors(x, y, s[2], v, w, pk, field_arrays)
-            if task == TASK_SIM1:
-                xr, yr = 0.0, 0.0
-            else:
-                xr, yr, _, _, _ = reference_at_time(k * T, pa)
-            _log_row(log, k, k * T, s, vd, wd, 0.0, 0.0, rl, rr, xr, yr, ex, ey)
-        tl, tr = closed_loop_step(
-            s, k * T, vd, wd, code, cstate, cparams, vrb, True, diag, 0.0, 0.0, faults, p,
-            p_lost, 0.0, 0.0, variant, field_arrays, T, substeps,
-        )  # fmt: skip
-        ev = v - vd
-        ew = w - wd
-        if task == TASK_SIM1:
-            if k >= SETTLE_FROM:
-                out[S_SSE_V] += ev * ev
-                out[S_SSE_W] += ew * ew
-                out[S_N_ERR] += 1.0
-                out[S_MAX_V] = max(out[S_MAX_V], abs(ev))
-                out[S_MAX_W] = max(out[S_MAX_W], abs(ew))
-            if k < 1000:
-                out[S_SSE_V1000] += ev * ev
-                out[S_SSE_W1000] += ew * ew
-            if settle and k % dec == 0:
-                ring[n_logged % (rows + 1)] = cstate[S_WA : S_WA + N_WEIGHTS]
-                if n_logged >= rows and _window_range(ring, rows + 1) > SETTLE_TOL:
-                    last_bad = n_logged - rows
-                n_logged += 1
-        else:
-            out[S_SSE_V] += ev * ev
-            out[S_SSE_W] += ew * ew
-            out[S_N_ERR] += 1.0
-            out[S_MAX_V] = max(out[S_MAX_V], abs(ev))
-            out[S_MAX_W] = max(out[S_MAX_W], abs(ew))
-            out[S_MAX_DEV] = max(out[S_MAX_DEV], distance_to_path(x, y, pa))
-            if k < n_ref:
-                out[S_MAX_DIST] = max(out[S_MAX_DIST], math.hypot(x - ref[k, 0], y - ref[k, 1]))
-        out[S_MAX_TAU] = max(out[S_MAX_TAU], max(abs(tl), abs(tr)))
-        out[S_X_END] = x
-        out[S_Y_END] = y
-        out[S_STEPS] = k + 1
-        if keep:
-            log[k, L_TL] = tl
-            log[k, L_TR] = tr
-        if diverged(s, code, cstate):
-            out[S_STATUS] = k
-            break
-    if settle:
-        if n_logged == 0:
-            out[S_SETTLED] = -1.0
-        elif n_logged <= rows:  # shorter than one window: judged by its whole range
-            out[S_SETTLED] = -1.0 if _window_range(ring, n_logged) > SETTLE_TOL else 0.0
-        else:
-            first_quiet = last_bad + 1
-            out[S_SETTLED] = -1.0 if first_quiet >= n_logged - rows else first_quiet * dec
-
-
-@njit(cache=True, parallel=True)
-def batch_kernel(
-    ispec: np.ndarray,
-    T: np.ndarray,
-    states: np.ndarray,
-    cstates: np.ndarray,
-    cparams: np.ndarray,
-    vrb: RuleBaseArrays,
-    vparams: np.ndarray,
-    fields: np.ndarray,
-    commands: np.ndarray,
-    pa: np.ndarray,
-    pp: np.ndarray,
-    prb: RuleBaseArrays,
-    refs: np.ndarray,
-    vparams_lost: np.ndarray,
-    faults: np.ndarray,
-    logs: np.ndarray,
-    out: np.ndarray,
-) -> None:
-    """Run the rows of a packed batch in parallel (see :func:`run_one` for one row).
-
-    ``commands[ispec[i, I_CMD]]``, ``refs[ispec[i, I_REF]]`` and ``logs[ispec[i, I_LOG]]``
-    belong to run i (index -1: none).
-    """
-    no_ref = np.zeros((0, 2))
-    no_log = np.zeros((0, N_LOG))
-    for i in prange(ispec.shape[0]):
-        r = ispec[i, I_REF]
-        g = ispec[i, I_LOG]
-        m = ispec[i, I_REFLEN]
-        run_one(
-            ispec[i], T[i], states[i], cstates[i], cparams[i], vrb, vparams[i], fields[i],
-            commands[ispec[i, I_CMD]], pa, pp, prb, refs[r, :m] if r >= 0 else no_ref,
-            vparams_lost[i], faults[i], logs[g, : ispec[i, I_STEPS]] if g >= 0 else no_log,
-            out[i],
-        )  # fmt: skip
-
 
 # --- Python layer ----------------------------------------------------------------------------
-
-
-def dhp_controller(
-    settings: DHPSettings | None = None,
-    seed: int = 0,
-    params: VehicleParams | None = None,
-    T: float = 0.01,
-) -> VelocityControllerSpec:
-    """Spec of a fresh DHP controller: weights from ``seed`` (as :class:`DHPController`)."""
-    st = settings or DHPSettings()
-    return VelocityControllerSpec(
-        "dhp", VC_DHP, st.packed(), initial_state(st, params or VehicleParams(), T, int(seed))
-    )
 
 
 @dataclass(frozen=True)
@@ -425,6 +221,41 @@ class BatchResult:
         """Status ok and both RMS errors at most SUCCESS_RMS (the Simulation-1 criterion)."""
         return _succeeded(self.status, self.rms_v_error, self.rms_omega_error)
 
+    #: The per-run metrics of :meth:`table`, in column order.
+    METRICS = (
+        "status", "steps_done", "success", "rms_v_error", "rms_omega_error",
+        "rms_v_error_first_1000", "rms_omega_error_first_1000", "max_abs_v_error",
+        "max_abs_omega_error", "weights_settled_step", "max_path_deviation", "max_distance",
+        "max_abs_torque",
+    )  # fmt: skip
+
+    def table(self) -> dict[str, np.ndarray]:
+        """Runs x metrics as columns: ``task`` and :attr:`METRICS`, one row per run."""
+        cols: dict[str, np.ndarray] = {"task": np.array(self.tasks)}
+        cols.update({m: np.asarray(getattr(self, m)) for m in self.METRICS})
+        return cols
+
+    def to_pandas(self) -> Any:
+        """The table of runs x metrics as a ``pandas.DataFrame`` (needs ``antislip[pandas]``)."""
+        from antislip.result import _optional
+
+        pd = _optional("pandas", "pandas")
+        return pd.DataFrame(self.table(), index=pd.RangeIndex(len(self), name="run"))
+
+    def run(self, i: int) -> RunResult:
+        """Run ``i`` as a :class:`~antislip.result.RunResult` (it must have kept its log)."""
+        if i not in self.logs:
+            raise AntislipInputError(f"run {i} kept no log; give it keep_log=True")
+        status, diverged_at = status_of(int(self.status[i]))
+        return RunResult(
+            kind="batch",
+            series=log_series(self.logs[i]),
+            status=status,
+            diverged_at=diverged_at,
+            settings={"task": self.tasks[i]},
+            metrics={f: float(self.summary[i, k]) for k, f in enumerate(SUMMARY_FIELDS)},
+        )
+
 
 def _pad_rows(rows: Sequence[np.ndarray]) -> np.ndarray:
     width = max(r.size for r in rows)
@@ -445,61 +276,65 @@ def _run_chunk(
     tracking: TrackingConfig,
     refs: np.ndarray,
     ref_len: list[int],
-    statics: tuple[Any, ...],
 ) -> tuple[np.ndarray, dict[int, np.ndarray]]:
     n = len(runs)
-    steps = [_steps_of(r, tracking) for r in runs]
-    ispec = np.zeros((n, N_ISPEC), dtype=np.int64)
+    steps = np.array([_steps_of(r, tracking) for r in runs], dtype=np.int64)
     cmd_sets: dict[tuple[int, float], int] = {}
     cmd_list: list[np.ndarray] = []
+    cmd_index = np.full(n, -1, dtype=np.int64)
+    log_index = np.full(n, -1, dtype=np.int64)
+    ref_index = np.full(n, -1, dtype=np.int64)
+    ref_rows = np.zeros(n, dtype=np.int64)
     logged: list[int] = []
     for i, r in enumerate(runs):
-        ispec[i, I_TASK] = TASKS.index(r.task)
-        ispec[i, I_CODE] = r.controller.code
-        ispec[i, I_VARIANT] = r.plant.variant_code
-        ispec[i, I_SUBSTEPS] = r.plant.substeps
-        ispec[i, I_STEPS] = steps[i]
-        ispec[i, I_DEC] = DECIMATION
         if r.reference >= len(ref_len):
             raise AntislipInputError(f"run {i}: reference {r.reference} but {len(ref_len)} given")
-        ispec[i, I_REF] = r.reference
-        ispec[i, I_REFLEN] = ref_len[r.reference] if r.reference >= 0 else 0
-        ispec[i, I_CMD] = 0
+        if r.reference >= 0:
+            ref_index[i] = r.reference
+            ref_rows[i] = ref_len[r.reference]
         if r.task == "simulation1":
-            key = (steps[i], r.plant.T)
+            key = (int(steps[i]), r.plant.T)
             if key not in cmd_sets:
                 cmd_sets[key] = len(cmd_list)
-                cmd_list.append(simulation1_commands(steps[i], r.plant.T))
-            ispec[i, I_CMD] = cmd_sets[key]
-        ispec[i, I_LOG] = len(logged) if r.keep_log else -1
+                cmd_list.append(simulation1_commands(int(steps[i]), r.plant.T))
+            cmd_index[i] = cmd_sets[key]
         if r.keep_log:
+            log_index[i] = len(logged)
             logged.append(i)
     width = max([c.shape[0] for c in cmd_list], default=1)
     commands = np.zeros((max(len(cmd_list), 1), width, 2))
     for j, c in enumerate(cmd_list):
         commands[j, : c.shape[0]] = c
-    logs = np.zeros((len(logged), max([steps[i] for i in logged], default=0), N_LOG))
+    logs = np.zeros((len(logged), max([int(steps[i]) for i in logged], default=0), N_LOG))
     out = np.zeros((n, N_SUMMARY))
-    vrb, pa, pp, prb = statics
+    sim1 = np.array([r.task == "simulation1" for r in runs], dtype=np.bool_)
     batch_kernel(
-        ispec,
+        steps,
+        np.array([r.controller.code for r in runs], dtype=np.int64),
+        np.array([r.plant.variant_code for r in runs], dtype=np.int64),
+        np.array([r.plant.substeps for r in runs], dtype=np.int64),
         np.array([r.plant.T for r in runs]),
+        cmd_index, log_index, ref_index, ref_rows,
+        sim1,
+        np.where(sim1, SETTLE_FROM, 0).astype(np.int64),
+        ~sim1,
         np.zeros((n, 5)),
         _pad_rows([r.controller.state0 for r in runs]),
         _pad_rows([r.controller.params for r in runs]),
-        vrb,
+        fuzzy_rule_base().arrays,
         np.stack([r.plant.params.packed() for r in runs]),
-        _pad_rows([r.plant.road.arrays for r in runs]),
-        commands,
-        pa,
-        pp,
-        prb,
-        refs,
         np.stack([r.faults.plant_params_after_loss(r.plant.params.packed()) for r in runs]),
+        _pad_rows([r.plant.road.arrays for r in runs]),
         np.stack([r.faults.packed() for r in runs]),
+        commands,
+        tracking.path.packed(),
+        tracking.posture.packed(),
+        posture_rule_base().arrays,
+        refs,
         logs,
+        DECIMATION,
         out,
-    )
+    )  # fmt: skip
     kept = {
         i: logs[j, : int(out[i, S_STEPS])].copy() for j, i in enumerate(logged)
     }  # trimmed to the steps done
@@ -530,12 +365,6 @@ def run_batch(
     for j, r in enumerate(ref_list):
         refs[j, : r.shape[0]] = r
     ref_len = [r.shape[0] for r in ref_list]
-    statics = (
-        fuzzy_rule_base().arrays,
-        tcfg.path.packed(),
-        tcfg.posture.packed(),
-        posture_rule_base().arrays,
-    )
     total = len(runs)
     summary = np.zeros((total, N_SUMMARY))
     logs: dict[int, np.ndarray] = {}
@@ -545,7 +374,7 @@ def run_batch(
     try:
         for start in range(0, total, chunk):
             part = runs[start : start + chunk]
-            out, kept = _run_chunk(part, tcfg, refs, ref_len, statics)
+            out, kept = _run_chunk(part, tcfg, refs, ref_len)
             summary[start : start + len(part)] = out
             logs.update({start + i: log for i, log in kept.items()})
             if progress is not None:
@@ -634,13 +463,9 @@ __all__ = [
     "BatchResult",
     "BatchRun",
     "BatchSummary",
-    "PathParams",
-    "PostureParams",
     "batch_kernel",
     "dhp_controller",
-    "distance_to_path",
     "run_batch",
-    "run_one",
     "simulation1_batch",
     "simulation1_runs",
 ]

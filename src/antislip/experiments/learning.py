@@ -1,45 +1,43 @@
 """Simulation 1 of Section 4.1: the adaptive critic learning velocity control from scratch.
 
-The closed loop (plant step + the eight steps of learning) is one compiled kernel,
-:func:`velocity_learning_loop`, driven by a sequence of velocity commands; each of its
-instants is one :func:`antislip.loops.step.closed_loop_step`, faults included.
+A learning run is the velocity loop alone (no posture controller) on a sequence of
+velocity commands, through the one loop kernel of :mod:`antislip.loops.kernel` with the
+adaptive critic learning at every instant (the eight steps of Section 3.2), faults
+included. :func:`run_learning` returns a :class:`~antislip.result.RunResult`.
 """
 
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numba import njit
 
 from antislip import _validate
-from antislip.control.baselines import fuzzy_rule_base
-from antislip.control.dhp import N_DIAG, S_WA, S_WV
 from antislip.control.dhp_controller import DHPController, DHPSettings
-from antislip.control.fuzzy import RuleBaseArrays
 from antislip.control.networks import N_WEIGHTS
+from antislip.control.spec import dhp_controller_spec
 from antislip.errors import AntislipInputError
 from antislip.io import write_json, write_npz
 from antislip.loops.faults import NO_FAULTS, Faults
-from antislip.loops.step import STATUS_OK, VC_DHP, closed_loop_step, diverged
+from antislip.loops.kernel import SETTLE_TOL, SETTLE_WINDOW
+from antislip.loops.log import log_series
+from antislip.loops.runner import closed_loop
 from antislip.model.plant import PlantConfig
+from antislip.result import RunResult, status_of
 
-# Columns of the per-step log.
-L_T, L_V, L_W, L_VD, L_WD, L_TL, L_TR, L_U = range(8)
-N_LOG = 8
-LOG_NAMES = ("time", "v", "omega", "v_d", "omega_d", "tau_l", "tau_r", "utility")
+#: The series a learning run's ``run.npz`` holds (the file format of ``antislip learn``).
+LEARNING_SERIES = ("time", "v", "omega", "v_d", "omega_d", "tau_l", "tau_r", "utility")
+#: The arrays beside them.
+LEARNING_EXTRAS = ("weight_steps", "action_weights", "verification_weights", "final_plant_state")
+#: A learning run is a :class:`~antislip.result.RunResult` of kind "learning".
+LearningRun = RunResult
 
 #: Success criterion of Simulation 1 (issue 3): both RMS errors after step 3000 at most this.
 SUCCESS_RMS = 0.02
 #: Steps from which the "after learning" RMS errors are taken (the paper's 3000).
 SETTLE_FROM = 3000
-#: weights_settled_step: first step after which no action weight moves more than
-#: SETTLE_TOL within any later window of SETTLE_WINDOW steps.
-SETTLE_WINDOW = 500
-SETTLE_TOL = 0.05
 
 
 def simulation1_commands(n: int, T: float = 0.01, k0: int = 0) -> np.ndarray:
@@ -51,97 +49,15 @@ def simulation1_commands(n: int, T: float = 0.01, k0: int = 0) -> np.ndarray:
     return np.stack([2.0 * np.sin(np.pi * t / 600.0), 1.5 * np.cos(np.pi * t / 1200.0)], axis=1)
 
 
-@njit(cache=True)
-def velocity_learning_loop(
-    s: np.ndarray,
-    commands: np.ndarray,
-    st: np.ndarray,
-    cfg: np.ndarray,
-    p: np.ndarray,
-    p_lost: np.ndarray,
-    faults: np.ndarray,
-    noise: np.ndarray,
-    rb: RuleBaseArrays,
-    variant: int,
-    field_arrays: Any,
-    T: float,
-    substeps: int,
-    disturbance: np.ndarray,
-    learn: bool,
-    k0: int,
-    log: np.ndarray,
-    wlog: np.ndarray,
-    decimation: int,
-) -> int:
-    """Run the closed loop for ``len(commands)`` steps; returns STATUS_OK or the diverged step.
-
-    ``s`` (plant) and ``st`` (controller) are advanced in place. Row k of ``log`` holds the
-    true R(k), the command, the torques the plant received over step ``k0 + k`` and U(k)
-    as the controller saw it; every ``decimation``-th step (counted from 0 in absolute
-    steps) the action and verification weights go to ``wlog``. ``p_lost``, ``faults`` and
-    ``noise`` are the fault injection of :mod:`antislip.loops.faults` (``rb`` is unused by the
-    adaptive critic but part of the shared step's signature). On divergence the rows up to
-    the failing step are kept.
-    """
-    diag = np.zeros(N_DIAG)
-    n = commands.shape[0]
-    for k in range(n):
-        kk = k0 + k
-        t = kk * T
-        vd = commands[k, 0]
-        wd = commands[k, 1]
-        log[k, L_T] = t
-        log[k, L_V] = s[3]
-        log[k, L_W] = s[4]
-        log[k, L_VD] = vd
-        log[k, L_WD] = wd
-        tl, tr = closed_loop_step(
-            s, t, vd, wd, VC_DHP, st, cfg, rb, learn, diag, noise[k, 0], noise[k, 1], faults,
-            p, p_lost, disturbance[k, 0], disturbance[k, 1], variant, field_arrays, T, substeps,
-        )  # fmt: skip
-        log[k, L_TL] = tl
-        log[k, L_TR] = tr
-        log[k, L_U] = diag[0]
-        if kk % decimation == 0:
-            row = kk // decimation - (k0 + decimation - 1) // decimation
-            if 0 <= row < wlog.shape[0]:
-                wlog[row, : 2 * N_WEIGHTS] = st[S_WA : S_WV + N_WEIGHTS]
-        if diverged(s, VC_DHP, st):
-            return kk
-    return STATUS_OK
-
-
-@dataclass(frozen=True)
-class LearningRun:
-    """Result of a Simulation-1 style run: series, weights history, metrics, settings."""
-
-    series: dict[str, np.ndarray]
-    weight_steps: np.ndarray
-    action_weights: np.ndarray
-    verification_weights: np.ndarray
-    final_plant_state: np.ndarray
-    metrics: dict[str, Any]
-    config: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def status(self) -> str:
-        """ "ok" or "diverged at step k"."""
-        return str(self.metrics["status"])
-
-    def save(self, folder: str | os.PathLike[str]) -> dict[str, Path]:
-        """Write run.npz and metrics.json into ``folder`` (atomic files)."""
-        out = Path(folder)
-        arrays = dict(self.series)
-        arrays.update(
-            weight_steps=self.weight_steps,
-            action_weights=self.action_weights,
-            verification_weights=self.verification_weights,
-            final_plant_state=self.final_plant_state,
-        )
-        return {
-            "run": write_npz(out / "run.npz", arrays),
-            "metrics": write_json(out / "metrics.json", {**self.metrics, "config": self.config}),
-        }
+def write_learning_files(run: RunResult, folder: str | os.PathLike[str]) -> dict[str, Path]:
+    """Write a learning run as ``antislip learn`` does: run.npz and metrics.json (atomic)."""
+    out = Path(folder)
+    arrays = {k: run.series[k] for k in LEARNING_SERIES}
+    arrays.update({k: run.extras[k] for k in LEARNING_EXTRAS})
+    return {
+        "run": write_npz(out / "run.npz", arrays),
+        "metrics": write_json(out / "metrics.json", {**run.metrics, "config": run.settings}),
+    }
 
 
 def _rms(x: np.ndarray) -> float:
@@ -245,7 +161,7 @@ def run_learning(
     k0: int = 0,
     decimation: int = 10,
     faults: Faults = NO_FAULTS,
-) -> LearningRun:
+) -> RunResult:
     """Drive ``controller`` in closed loop with velocity ``commands`` (N x 2) from step ``k0``.
 
     The controller's state is advanced in place, so a run can be continued by another call
@@ -257,42 +173,30 @@ def run_learning(
     if cmd.ndim != 2 or cmd.shape[0] < 1:
         raise AntislipInputError(f"commands must have shape (N, 2) with N >= 1; got {cmd.shape}")
     decimation = _validate.positive_int("decimation", decimation)
-    s = (
-        np.zeros(5)
-        if state0 is None
-        else _validate.finite_array("initial state", state0, (5,)).copy()
+    out = closed_loop(
+        dhp_controller_spec(controller),
+        cfg_plant,
+        cmd.shape[0],
+        commands=cmd,
+        faults=faults,
+        k0=k0,
+        state0=None if state0 is None else _validate.finite_array("initial state", state0, (5,)),
+        controller_state=controller.state,
+        weight_decimation=decimation,
+        learn=learn,
     )
-    n = cmd.shape[0]
-    log = np.full((n, N_LOG), np.nan)
-    first = (k0 + decimation - 1) // decimation
-    last = (k0 + n - 1) // decimation
-    wlog = np.full((max(0, last - first + 1), 2 * N_WEIGHTS), np.nan)
-    dist = cfg_plant.disturbance_sequence(k0 + n)[k0:]
-    pc = cfg_plant
-    p = pc.params.packed()
-    code = velocity_learning_loop(
-        s, cmd, controller.state, controller._cfg, p, faults.plant_params_after_loss(p),
-        faults.packed(), faults.noise(n, k0), fuzzy_rule_base().arrays, pc.variant_code,
-        pc.road.arrays, pc.T, pc.substeps, dist, learn, k0, log, wlog, decimation,
-    )  # fmt: skip
-    if code == STATUS_OK:
-        status, n_done = "ok", n
-    else:
-        status, n_done = f"diverged at step {code}", code - k0 + 1
-    series = {name: log[:n_done, i].copy() for i, name in enumerate(LOG_NAMES)}
-    wsteps = np.arange(first, last + 1) * decimation
-    keep = wsteps < k0 + n_done
-    wlog = wlog[keep]
-    wsteps = wsteps[keep]
-    metrics = learning_metrics(series, status, controller.seed, wsteps, wlog[:, :N_WEIGHTS])
-    return LearningRun(
+    status, diverged_at = status_of(out.status)
+    series = log_series(out.log)
+    action = out.weights[:, :N_WEIGHTS]
+    metrics = learning_metrics(
+        series, run_status(out.status), controller.seed, out.weight_steps, action
+    )
+    return RunResult(
+        kind="learning",
         series=series,
-        weight_steps=wsteps,
-        action_weights=wlog[:, :N_WEIGHTS],
-        verification_weights=wlog[:, N_WEIGHTS:],
-        final_plant_state=s,
-        metrics=metrics,
-        config={
+        status=status,
+        diverged_at=diverged_at,
+        settings={
             "settings": controller.settings.to_dict(),
             "vehicle": controller.params.to_dict(),
             "T": cfg_plant.T,
@@ -304,7 +208,20 @@ def run_learning(
             "k0": k0,
             "decimation": decimation,
         },
+        seed=controller.seed,
+        metrics=metrics,
+        extras={
+            "weight_steps": out.weight_steps,
+            "action_weights": action,
+            "verification_weights": out.weights[:, N_WEIGHTS:],
+            "final_plant_state": out.final_state,
+        },
     )
+
+
+def run_status(code: int) -> str:
+    """The status text of a kernel status code: "ok" or "diverged at step k"."""
+    return "ok" if code < 0 else f"diverged at step {code}"
 
 
 def simulation1(
@@ -313,7 +230,7 @@ def simulation1(
     settings: DHPSettings | None = None,
     plant: PlantConfig | None = None,
     decimation: int = 10,
-) -> tuple[DHPController, LearningRun]:
+) -> tuple[DHPController, RunResult]:
     """Simulation 1 as in Section 4.1 (docs/reading-decisions.md): learning from scratch."""
     pc = plant or PlantConfig()
     ctrl = DHPController(settings or DHPSettings(), pc.params, pc.T, seed)

@@ -12,6 +12,8 @@ from typing import Any
 import numpy as np
 from scipy.spatial.distance import directed_hausdorff
 
+from antislip.experiments.tracking import path_deviation
+
 #: Adaptation: |v - v_d| and |omega - omega_d| below these and staying so for ADAPT_HOLD steps.
 ADAPT_TOL_V = 0.05
 ADAPT_TOL_W = 0.05
@@ -115,7 +117,7 @@ def tracking_summary(result: Any) -> dict[str, Any]:
     return {
         "rms_v_error": rms(result.v - result.v_d),
         "rms_omega_error": rms(result.omega - result.omega_d),
-        "max_path_deviation": float(np.max(result.path_deviation())),
+        "max_path_deviation": float(np.max(path_deviation(result))),
         "final_position": [float(result.x[-1]), float(result.y[-1])],
         "max_abs_torque": float(np.max(np.abs(np.concatenate([result.tau_l, result.tau_r])))),
     }

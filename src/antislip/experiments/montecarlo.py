@@ -31,7 +31,7 @@ from antislip import _validate
 from antislip.control.dhp_controller import DHPController, DHPSettings
 from antislip.errors import AntislipInputError
 from antislip.experiments.batch import BatchResult, BatchRun, dhp_controller, run_batch
-from antislip.experiments.learning import STATUS_OK, simulation1
+from antislip.experiments.learning import simulation1
 from antislip.experiments.tracking import (
     TrackingConfig,
     VelocityControllerSpec,
@@ -39,12 +39,13 @@ from antislip.experiments.tracking import (
     dhp_controller_spec,
 )
 from antislip.io import check_writable_dir, save_figure, write_json, write_text
+from antislip.loops.step import STATUS_OK
 from antislip.model.plant import PlantConfig
 from antislip.model.roads import FIVE_BAND_EDGES, five_band_field, road
+from antislip.names import CONTROLLERS, VARIANTS
 
 STUDIES = ("sim1", "sim2")
-CONTROLLERS = ("fuzzy", "pi", "dhp")
-VARIANTS = ("paper", "traction")
+
 #: Default range of the random anti-slip factors and of the inner band widths [m].
 RHO_RANGE = (0.2, 1.0)
 WIDTH_RANGE = (1.0, 4.0)

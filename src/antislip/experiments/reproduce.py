@@ -20,7 +20,7 @@ from antislip import _validate
 from antislip.control.dhp_controller import DHPController, DHPSettings
 from antislip.errors import AntislipInputError
 from antislip.experiments import plotting
-from antislip.experiments.learning import LearningRun, simulation1
+from antislip.experiments.learning import LearningRun, simulation1, write_learning_files
 from antislip.experiments.metrics import (
     ADAPT_TOL_V,
     max_pairwise_distances,
@@ -38,10 +38,10 @@ from antislip.io import check_writable_dir, save_figure, write_json, write_text
 from antislip.model.params import VehicleParams
 from antislip.model.plant import PlantConfig
 from antislip.model.roads import road
+from antislip.names import CONTROLLERS, VARIANTS
 
 ROADS = ("road1", "road2", "road3")
-VARIANTS = ("paper", "traction")
-CONTROLLERS = ("fuzzy", "pi", "dhp")
+
 PAPER_MAX_DISTANCE = {"fuzzy": 1.08, "dhp": 0.23}
 #: Verdict thresholds, fixed here and quoted in the report.
 SETTLE_CLAIM_STEPS = 4000  # "weights converge after 3000 sampling times": allow up to 4000
@@ -415,7 +415,7 @@ def reproduce(
                 settings=cfg.settings,
                 plant=PlantConfig(params=cfg.params),
             )
-            sim1.save(stage / "sim1")
+            write_learning_files(sim1, stage / "sim1")
             ctrl.save(stage / "sim1" / "weights.npz")
         else:
             ctrl = None

@@ -1,9 +1,8 @@
 """One sampling instant of any closed loop: controller dispatch, faults, plant step.
 
-Every compiled loop of the package (Simulation 1 in :mod:`antislip.experiments.learning`,
-path tracking and the velocity loop in :mod:`antislip.experiments.tracking`, the batches of
-:mod:`antislip.experiments.batch`) calls :func:`closed_loop_step`, so a controller, a fault
-or a divergence test is written once.
+The one loop kernel (:mod:`antislip.loops.kernel`) calls :func:`velocity_command` and
+:func:`apply_torques` at every instant and :func:`diverged` after it, so a controller, a
+fault or a divergence test is written once.
 
 Velocity controllers are picked by an integer code in :func:`velocity_command`:
 
@@ -17,6 +16,8 @@ with ``state`` a float64 array it may change in place (integrators, network weig
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -27,9 +28,11 @@ from antislip.control.networks import N_WEIGHTS
 from antislip.loops.faults import F_LOSS_TIME, actuate
 from antislip.model.integrate import plant_step
 from antislip.model.roads import FieldArrays
+from antislip.names import Controller
 
-VC_DHP, VC_FUZZY, VC_PI = 0, 1, 2
-CONTROLLER_CODES: dict[str, int] = {"dhp": VC_DHP, "fuzzy": VC_FUZZY, "pi": VC_PI}
+VC_DHP, VC_FUZZY, VC_PI = Controller.DHP.code, Controller.FUZZY.code, Controller.PI.code
+#: Controller name -> dispatch code (the names are :class:`antislip.names.Controller`'s).
+CONTROLLER_CODES: dict[str, int] = {c.value: c.code for c in Controller}
 
 #: A run is called diverged when a state or DHP weight is non-finite or |v|, |omega|
 #: exceed these (a 120 kg robot at 50 m/s has left any physical regime).
@@ -66,44 +69,56 @@ def velocity_command(
 
 
 @njit(cache=True)
-def closed_loop_step(
-    s: np.ndarray,
-    t: float,
-    v_d: float,
-    omega_d: float,
-    code: int,
-    cstate: np.ndarray,
-    cparams: np.ndarray,
-    rb: RuleBaseArrays,
-    learn: bool,
-    diag: np.ndarray,
-    noise_v: float,
-    noise_omega: float,
-    faults: np.ndarray,
-    p: np.ndarray,
-    p_lost: np.ndarray,
-    h_v: float,
-    h_omega: float,
-    variant: int,
-    field: FieldArrays,
-    T: float,
+def apply_torques(
+    s: np.ndarray, t: float, tl_cmd: float, tr_cmd: float, faults: np.ndarray, p: np.ndarray,
+    p_lost: np.ndarray, h_v: float, h_omega: float, variant: int, field: FieldArrays, T: float,
     substeps: int,
-) -> tuple[float, float]:
-    """One sampling instant at time ``t``: measure, control, actuate, advance ``s`` by T.
+) -> tuple[float, float]:  # fmt: skip
+    """Actuate commanded torques and advance the plant ``s`` by T with them held.
 
-    The controller sees the measured (v + noise_v, omega + noise_omega); the torques it
-    commands pass the actuator faults (:func:`antislip.loops.faults.actuate`); the plant runs
-    with ``p_lost`` (one grip cap lowered) from the fault's grip-loss time on, with ``p``
-    before. Returns the torques the plant received (held over [t, t + T)).
+    The torques pass the actuator faults (:func:`antislip.loops.faults.actuate`); the plant
+    runs with ``p_lost`` (one grip cap lowered) from the fault's grip-loss time on, with
+    ``p`` before. Returns the torques the plant received (held over [t, t + T)).
     """
-    tl_cmd, tr_cmd = velocity_command(
-        code, s[3] + noise_v, s[4] + noise_omega, v_d, omega_d, cstate, cparams, rb, learn, diag
-    )
     tl, tr = actuate(tl_cmd, tr_cmd, faults)
     plant_step(
         s, tl, tr, h_v, h_omega, plant_params_at(t, faults, p, p_lost), variant, field, T, substeps
     )
     return tl, tr
+
+
+@njit(cache=True)
+def closed_loop_step(
+    s: np.ndarray, t: float, v_d: float, omega_d: float, code: int, cstate: np.ndarray,
+    cparams: np.ndarray, rb: RuleBaseArrays, learn: bool, diag: np.ndarray, noise_v: float,
+    noise_omega: float, faults: np.ndarray, p: np.ndarray, p_lost: np.ndarray, h_v: float,
+    h_omega: float, variant: int, field: FieldArrays, T: float, substeps: int,
+) -> tuple[float, float]:  # fmt: skip
+    """One whole sampling instant for a compiled controller: measure, control, actuate, step.
+
+    The controller sees (v + noise_v, omega + noise_omega); see :func:`apply_torques`.
+    The loop kernel (:mod:`antislip.loops.kernel`) calls the two halves itself.
+    """
+    tl_cmd, tr_cmd = velocity_command(
+        code, s[3] + noise_v, s[4] + noise_omega, v_d, omega_d, cstate, cparams, rb, learn, diag
+    )
+    return apply_torques(
+        s, t, tl_cmd, tr_cmd, faults, p, p_lost, h_v, h_omega, variant, field, T, substeps
+    )
+
+
+@njit(cache=True)
+def distance_to_path(x: float, y: float, pa: np.ndarray) -> float:
+    """Distance [m] from (x, y) to the (infinitely extended) reference path of ``pa``.
+
+    The path of :mod:`antislip.control.path`: the straight y = 0 up to x = l1, the quarter
+    circle of radius ``pa[1]`` about (l1, radius), then the straight x = l1 + radius.
+    """
+    l1, rad = pa[0], pa[1]
+    d1 = abs(y) if x <= l1 else math.hypot(x - l1, y)
+    d2 = abs(math.hypot(x - l1, y - rad) - rad) if (x >= l1 and y <= rad) else math.inf
+    d3 = abs(x - l1 - rad) if y >= rad else math.hypot(x - l1 - rad, y - rad)
+    return min(d1, min(d2, d3))
 
 
 @njit(cache=True)

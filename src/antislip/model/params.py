@@ -8,6 +8,7 @@ import numpy as np
 
 from antislip import _validate
 from antislip.errors import AntislipInputError
+from antislip.names import Variant
 
 # Index of each entry in the packed float64 array the compiled kernels take.
 P_B, P_D, P_R, P_MC, P_M, P_I, P_IW, P_FRICTION, P_CAP_L, P_CAP_R = range(10)
@@ -117,14 +118,15 @@ class VehicleParams:
         return cls(**data)  # type: ignore[arg-type]
 
 
-VARIANTS: dict[str, int] = {"paper": 0, "traction": 1}
+#: Slip-variant name -> the integer the kernels take (the names are :class:`Variant`'s).
+VARIANTS: dict[str, int] = {v.value: v.code for v in Variant}
 
 
 def variant_code(variant: str) -> int:
     """Map a slip-variant name to the integer the kernels take."""
     try:
-        return VARIANTS[variant]
-    except (KeyError, TypeError):
+        return Variant(variant).code
+    except (ValueError, TypeError):
         raise AntislipInputError(
             f"unknown slip variant {variant!r}; allowed: {', '.join(VARIANTS)}"
         ) from None

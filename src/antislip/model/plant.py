@@ -2,20 +2,19 @@
 
 from __future__ import annotations
 
-import csv
 import os
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
 from antislip import _validate
 from antislip.errors import AntislipInputError
-from antislip.io import write_npz
+from antislip.io import read_numeric_csv
 from antislip.model.integrate import N_STATE, anti_slip_factors, simulate_open_loop
 from antislip.model.params import VehicleParams, variant_code
 from antislip.model.roads import AntiSlipField, constant_field
 from antislip.model.slip import wheel_speeds
+from antislip.result import RunResult
 
 
 @dataclass(frozen=True)
@@ -74,49 +73,15 @@ class PlantConfig:
         return out
 
 
-@dataclass(frozen=True)
-class Trajectory:
-    """A simulated run sampled at t = k T: the record every simulation returns.
-
-    ``tau_l[k], tau_r[k]`` are the torques held over [k T, (k+1) T); the last entry repeats the
-    final held value. ``wheel_l, wheel_r`` are wheel angular velocities from eq. (9) [rad/s].
-    """
-
-    time: np.ndarray
-    x: np.ndarray
-    y: np.ndarray
-    theta: np.ndarray
-    v: np.ndarray
-    omega: np.ndarray
-    wheel_l: np.ndarray
-    wheel_r: np.ndarray
-    rho_l: np.ndarray
-    rho_r: np.ndarray
-    tau_l: np.ndarray
-    tau_r: np.ndarray
-
-    FIELDS = (
-        "time",
-        "x",
-        "y",
-        "theta",
-        "v",
-        "omega",
-        "wheel_l",
-        "wheel_r",
-        "rho_l",
-        "rho_r",
-        "tau_l",
-        "tau_r",
-    )
-
-    def arrays(self) -> dict[str, np.ndarray]:
-        """All series by name."""
-        return {k: getattr(self, k) for k in self.FIELDS}
-
-    def save(self, path: str | os.PathLike[str]) -> Path:
-        """Write the series to ``path`` (npz, atomically)."""
-        return write_npz(path, self.arrays())
+#: The series of an open-loop run (and the arrays of ``antislip simulate``'s ``run.npz``):
+#: ``tau_l[k], tau_r[k]`` are the torques held over [k T, (k+1) T), the last entry repeating
+#: the final held value; ``wheel_l, wheel_r`` the wheel speeds of eq. (9) [rad/s].
+OPEN_LOOP_SERIES = (
+    "time", "x", "y", "theta", "v", "omega", "wheel_l", "wheel_r", "rho_l", "rho_r",
+    "tau_l", "tau_r",
+)  # fmt: skip
+#: An open-loop run is a :class:`~antislip.result.RunResult` of kind "open_loop".
+Trajectory = RunResult
 
 
 def initial_state(
@@ -130,10 +95,11 @@ def simulate(
     torques: np.ndarray,
     config: PlantConfig | None = None,
     state0: np.ndarray | None = None,
-) -> Trajectory:
+) -> RunResult:
     """Drive the robot open loop with held torques ``torques[k] = (tau_l, tau_r)`` [N m].
 
-    Returns the :class:`Trajectory` at the ``len(torques) + 1`` sampling instants.
+    Returns a :class:`~antislip.result.RunResult` at the ``len(torques) + 1`` sampling
+    instants (series :data:`OPEN_LOOP_SERIES`).
     """
     cfg = config or PlantConfig()
     u = _validate.finite_array("torques", torques, (2,))
@@ -152,7 +118,7 @@ def simulate(
     return trajectory_from_states(states, u, cfg)
 
 
-def trajectory_from_states(states: np.ndarray, torques: np.ndarray, cfg: PlantConfig) -> Trajectory:
+def trajectory_from_states(states: np.ndarray, torques: np.ndarray, cfg: PlantConfig) -> RunResult:
     """Fill in the derived series (rho, wheel speeds) of a state history."""
     p = cfg.params.packed()
     fa = cfg.road.arrays
@@ -165,19 +131,19 @@ def trajectory_from_states(states: np.ndarray, torques: np.ndarray, cfg: PlantCo
         rho[k] = rl, rr
         wheels[k] = wheel_speeds(v, w, rl, rr, p)
     tau = np.vstack([torques, torques[-1:]])[:n]
-    return Trajectory(
-        time=np.arange(n) * cfg.T,
-        x=states[:, 0].copy(),
-        y=states[:, 1].copy(),
-        theta=states[:, 2].copy(),
-        v=states[:, 3].copy(),
-        omega=states[:, 4].copy(),
-        wheel_l=wheels[:, 0].copy(),
-        wheel_r=wheels[:, 1].copy(),
-        rho_l=rho[:, 0].copy(),
-        rho_r=rho[:, 1].copy(),
-        tau_l=tau[:, 0].copy(),
-        tau_r=tau[:, 1].copy(),
+    columns = (np.arange(n) * cfg.T, *states.T, *wheels.T, *rho.T, *tau.T)
+    return RunResult(
+        kind="open_loop",
+        series={k: np.array(c) for k, c in zip(OPEN_LOOP_SERIES, columns, strict=True)},
+        settings={
+            "vehicle": cfg.params.to_dict(),
+            "variant": cfg.variant,
+            "road": cfg.road.to_dict(),
+            "T": cfg.T,
+            "substeps": cfg.substeps,
+            "disturbance": list(cfg.disturbance),
+        },
+        seed=cfg.seed,
     )
 
 
@@ -232,38 +198,10 @@ def parse_steps(spec: str) -> list[tuple[float, float, float]]:
 
 
 def read_torque_csv(path: str | os.PathLike[str]) -> list[tuple[float, float, float]]:
-    """Read breakpoints from a CSV with the header ``t,tau_l,tau_r`` (held until the next row)."""
-    rows: list[tuple[float, float, float]] = []
-    try:
-        with open(path, newline="") as fh:
-            reader = csv.reader(fh)
-            header = next(reader, None)
-            if header is None or [h.strip() for h in header] != ["t", "tau_l", "tau_r"]:
-                raise AntislipInputError(
-                    f"{path}: the first line must be the header t,tau_l,tau_r; got {header}"
-                )
-            for lineno, row in enumerate(reader, start=2):
-                if not row or all(not c.strip() for c in row):
-                    continue
-                if len(row) != 3:
-                    raise AntislipInputError(
-                        f"{path}, line {lineno}: expected 3 values t,tau_l,tau_r; got {len(row)}"
-                    )
-                try:
-                    vals = tuple(float(c) for c in row)
-                except ValueError:
-                    raise AntislipInputError(
-                        f"{path}, line {lineno}: {row} are not all numbers"
-                    ) from None
-                if not all(np.isfinite(vals)):
-                    raise AntislipInputError(f"{path}, line {lineno}: {row} has a non-finite value")
-                rows.append((vals[0], vals[1], vals[2]))
-    except OSError as exc:
-        raise AntislipInputError(
-            f"{path}: cannot read torque file ({exc.strerror or exc})"
-        ) from None
-    except UnicodeDecodeError:
-        raise AntislipInputError(f"{path}: not a text CSV file") from None
-    if not rows:
-        raise AntislipInputError(f"{path}: no torque rows after the header")
-    return rows
+    """Read breakpoints from a CSV with the header ``t,tau_l,tau_r`` (held until the next row).
+
+    Times must increase strictly; errors name the file and line
+    (:func:`antislip.io.read_numeric_csv`).
+    """
+    rows = read_numeric_csv(path, ("t", "tau_l", "tau_r"), what="torque")
+    return [(t, tau_l, tau_r) for t, tau_l, tau_r in rows]

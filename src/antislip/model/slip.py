@@ -27,9 +27,10 @@ from antislip.model.params import (
     VehicleParams,
     variant_code,
 )
+from antislip.names import Variant
 
-PAPER = 0
-TRACTION = 1
+PAPER = Variant.PAPER.code
+TRACTION = Variant.TRACTION.code
 
 Mat2 = tuple[float, float, float, float]
 

@@ -1,0 +1,164 @@
+"""What the compiled loop needs to run a velocity controller, and the controller protocol.
+
+Every velocity controller has ``reset()`` and ``step(v, omega, v_d, omega_d) -> (tau_l,
+tau_r)`` (:class:`VelocityController`): the adaptive critic
+(:class:`~antislip.control.dhp_controller.DHPController`), the baselines
+(:class:`~antislip.control.baselines.PIController`,
+:class:`~antislip.control.baselines.FuzzyVelocityController`) and any class a user writes.
+The built-in ones also run inside the compiled loop: :func:`as_spec` turns them into a
+:class:`VelocityControllerSpec` (dispatch code, packed parameters, initial state). A user's
+class has no spec and runs step by step from Python, between the same compiled halves of
+each instant (slower).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from antislip import _validate
+from antislip.control.baselines import (
+    FuzzyVelocityController,
+    FuzzyVelocityParams,
+    PIController,
+    PIParams,
+    fuzzy_initial_state,
+    pi_initial_state,
+)
+from antislip.control.dhp_controller import DHPController, DHPSettings, initial_state
+from antislip.control.gains import DESIGNED_FUZZY, DESIGNED_PI
+from antislip.errors import AntislipInputError
+from antislip.model.params import VehicleParams
+from antislip.names import Controller
+
+
+@runtime_checkable
+class VelocityController(Protocol):
+    """A velocity controller: torques for measured and commanded velocities."""
+
+    def reset(self) -> None:
+        """Return to the state the controller started in."""
+
+    def step(self, v: float, omega: float, v_d: float, omega_d: float) -> tuple[float, float]:
+        """(tau_l, tau_r) [N m] for measured (v, omega) and commanded (v_d, omega_d)."""
+        ...
+
+
+@dataclass(frozen=True)
+class VelocityControllerSpec:
+    """What the compiled loop needs to run one velocity controller.
+
+    Parameters
+    ----------
+    name : str
+        Label for reports.
+    code : int
+        Dispatch code (:attr:`antislip.names.Controller.code`).
+    params : numpy.ndarray
+        Packed parameters (float64).
+    state0 : numpy.ndarray
+        Initial internal state (float64); copied for every run.
+    """
+
+    name: str
+    code: int
+    params: np.ndarray
+    state0: np.ndarray
+
+    def __post_init__(self) -> None:
+        codes = sorted(c.code for c in Controller)
+        if self.code not in codes:
+            raise AntislipInputError(f"controller code = {self.code!r} is not one of {codes}")
+        object.__setattr__(self, "params", _validate.finite_array("controller params", self.params))
+        object.__setattr__(self, "state0", _validate.finite_array("controller state", self.state0))
+
+
+def fuzzy_controller(params: FuzzyVelocityParams | None = None) -> VelocityControllerSpec:
+    """Spec of the fuzzy velocity controller (designed gains by default)."""
+    prm = params or DESIGNED_FUZZY
+    return VelocityControllerSpec(
+        "fuzzy", Controller.FUZZY.code, prm.packed(), fuzzy_initial_state()
+    )
+
+
+def pi_controller(params: PIParams | None = None) -> VelocityControllerSpec:
+    """Spec of the PI velocity controller (designed gains by default)."""
+    prm = params or DESIGNED_PI
+    return VelocityControllerSpec("pi", Controller.PI.code, prm.packed(), pi_initial_state())
+
+
+def dhp_controller_spec(controller: DHPController) -> VelocityControllerSpec:
+    """Spec of the adaptive critic starting from ``controller``'s weights (copied)."""
+    return VelocityControllerSpec(
+        "dhp", Controller.DHP.code, controller.settings.packed(), controller.state.copy()
+    )
+
+
+def dhp_controller(
+    settings: DHPSettings | None = None,
+    seed: int = 0,
+    params: VehicleParams | None = None,
+    T: float = 0.01,
+) -> VelocityControllerSpec:
+    """Spec of a fresh DHP controller: weights from ``seed`` (as :class:`DHPController`)."""
+    st = settings or DHPSettings()
+    return VelocityControllerSpec(
+        "dhp",
+        Controller.DHP.code,
+        st.packed(),
+        initial_state(st, params or VehicleParams(), T, int(seed)),
+    )
+
+
+def controller_by_name(name: str) -> VelocityControllerSpec:
+    """``"fuzzy"`` or ``"pi"`` with the designed gains."""
+    if name == Controller.FUZZY:
+        return fuzzy_controller()
+    if name == Controller.PI:
+        return pi_controller()
+    raise AntislipInputError(f"unknown velocity controller {name!r}; allowed: fuzzy, pi")
+
+
+def as_spec(controller: object) -> VelocityControllerSpec | None:
+    """The compiled-loop spec of a controller, or None for a user's Python controller.
+
+    Takes a :class:`VelocityControllerSpec`, a name (``"fuzzy"``, ``"pi"``), a
+    :class:`DHPController` (from its current weights), a :class:`PIController` or a
+    :class:`FuzzyVelocityController` (from its parameters and current state). Raises
+    :class:`~antislip.errors.AntislipInputError` for anything that is neither one of those
+    nor a :class:`VelocityController`.
+    """
+    if isinstance(controller, VelocityControllerSpec):
+        return controller
+    if isinstance(controller, str):
+        return controller_by_name(controller)
+    if isinstance(controller, DHPController):
+        return dhp_controller_spec(controller)
+    if isinstance(controller, PIController):
+        return VelocityControllerSpec(
+            "pi", Controller.PI.code, controller.params.packed(), controller.state.copy()
+        )
+    if isinstance(controller, FuzzyVelocityController):
+        return VelocityControllerSpec(
+            "fuzzy", Controller.FUZZY.code, controller.params.packed(), controller.state.copy()
+        )
+    if isinstance(controller, VelocityController):
+        return None
+    raise AntislipInputError(
+        f"{type(controller).__name__} is not a velocity controller: it needs reset() and "
+        "step(v, omega, v_d, omega_d) -> (tau_l, tau_r)"
+    )
+
+
+__all__ = [
+    "VelocityController",
+    "VelocityControllerSpec",
+    "as_spec",
+    "controller_by_name",
+    "dhp_controller",
+    "dhp_controller_spec",
+    "fuzzy_controller",
+    "pi_controller",
+]

@@ -1,0 +1,57 @@
+"""The closed loop's log and summary: named columns, defined once.
+
+The loop kernel writes one row per sampling instant into a float array whose columns are
+:data:`LOG_COLUMNS`, and accumulates per-run figures into a summary vector whose entries
+are :data:`SUMMARY_FIELDS`. Both are turned into name -> array mappings here
+(:func:`log_series`), so no module outside ``loops`` needs a column number.
+
+Timing of a row k: the state (posture, R, rho) at t_k = k T, the commands the controller
+saw at t_k, the torques the plant received over [t_k, t_k + T) and, for the adaptive
+critic, U(t_k) of eq. (22) as the controller saw it (0 for the baselines).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+import numpy as np
+
+LOG_COLUMNS: tuple[str, ...] = (
+    "time", "x", "y", "theta", "v", "omega", "v_d", "omega_d",
+    "tau_l", "tau_r", "rho_l", "rho_r", "x_ref", "y_ref", "e_x", "e_y", "utility",
+)  # fmt: skip
+N_LOG = len(LOG_COLUMNS)
+
+# Column numbers, for the kernel in this package only.
+(
+    C_T, C_X, C_Y, C_THETA, C_V, C_OMEGA, C_VD, C_WD,
+    C_TL, C_TR, C_RL, C_RR, C_XREF, C_YREF, C_EX, C_EY, C_U,
+) = range(N_LOG)  # fmt: skip
+
+#: Per-run figures the kernel accumulates (errors from step ``err_from`` on; the first
+#: 1000 steps; the action weights' settling step, -1 not settled, nan not computed; the
+#: largest path deviation, nan without a path; the largest time-aligned distance to a
+#: reference trajectory, nan without one; the last position; the largest torque).
+SUMMARY_FIELDS: tuple[str, ...] = (
+    "status", "steps", "sse_v", "sse_omega", "n_err", "sse_v_1000", "sse_omega_1000",
+    "max_abs_v_error", "max_abs_omega_error", "weights_settled_step", "max_path_deviation",
+    "max_distance", "x_end", "y_end", "max_abs_torque",
+)  # fmt: skip
+N_SUMMARY = len(SUMMARY_FIELDS)
+(
+    S_STATUS, S_STEPS, S_SSE_V, S_SSE_W, S_N_ERR, S_SSE_V1000, S_SSE_W1000, S_MAX_V, S_MAX_W,
+    S_SETTLED, S_MAX_DEV, S_MAX_DIST, S_X_END, S_Y_END, S_MAX_TAU,
+) = range(N_SUMMARY)  # fmt: skip
+
+
+def log_series(log: np.ndarray, names: Iterable[str] = LOG_COLUMNS) -> dict[str, np.ndarray]:
+    """The columns ``names`` of a kernel log as a name -> array mapping (copies)."""
+    return {n: log[:, LOG_COLUMNS.index(n)].copy() for n in names}
+
+
+def summary_record(summary: np.ndarray) -> dict[str, float]:
+    """A summary vector as a name -> value mapping."""
+    return {n: float(summary[i]) for i, n in enumerate(SUMMARY_FIELDS)}
+
+
+__all__ = ["LOG_COLUMNS", "N_LOG", "N_SUMMARY", "SUMMARY_FIELDS", "log_series", "summary_record"]

@@ -1,0 +1,233 @@
+"""Calling the loop kernel from Python: bundle the arguments, allocate the outputs, run.
+
+:func:`closed_loop` is the one entry point for a single closed-loop run. A built-in
+controller (or its :class:`~antislip.control.spec.VelocityControllerSpec`) runs inside the
+compiled :func:`~antislip.loops.kernel.run_loop`; any other object with ``reset()`` and
+``step(v, omega, v_d, omega_d)`` runs from Python between the kernel's two compiled halves
+of each instant, with a :class:`SlowControllerWarning` saying so.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from antislip import _validate
+from antislip.control.baselines import fuzzy_rule_base
+from antislip.control.networks import N_WEIGHTS
+from antislip.control.path import PathParams
+from antislip.control.posture import PostureParams, posture_rule_base
+from antislip.control.spec import VelocityController, as_spec
+from antislip.errors import AntislipInputError
+from antislip.loops.faults import NO_FAULTS, Faults
+from antislip.loops.kernel import (
+    CommandArgs,
+    ControllerArgs,
+    FaultArgs,
+    Outputs,
+    PlantArgs,
+    instant_advance,
+    instant_commands,
+    measured,
+    run_loop,
+    start_summary,
+)
+from antislip.loops.log import N_LOG, N_SUMMARY
+from antislip.loops.step import STATUS_OK
+from antislip.model.integrate import N_STATE
+from antislip.model.plant import PlantConfig
+
+
+class SlowControllerWarning(UserWarning):
+    """A velocity controller written in Python runs outside the compiled loop (slower)."""
+
+
+@dataclass(frozen=True)
+class LoopOutput:
+    """What one closed-loop run produced.
+
+    ``status`` is STATUS_OK (-1) or the absolute step at which it diverged; ``log`` holds
+    the rows up to and including that step (columns :data:`antislip.loops.log.LOG_COLUMNS`,
+    0 rows if not kept); ``weights`` the logged action and verification weights at
+    ``weight_steps``; ``summary`` the kernel's summary vector; ``final_state`` the plant.
+    """
+
+    status: int
+    steps_done: int
+    log: np.ndarray
+    weight_steps: np.ndarray
+    weights: np.ndarray
+    summary: np.ndarray
+    final_state: np.ndarray
+
+
+def _rows_or_none(a: np.ndarray | None, n: int, name: str) -> np.ndarray:
+    if a is None:
+        return np.zeros((0, 2))
+    arr = _validate.finite_array(name, a, (2,))
+    if arr.shape != (n, 2):
+        raise AntislipInputError(f"{name} has shape {arr.shape}; expected ({n}, 2)")
+    return arr
+
+
+def closed_loop(
+    controller: object,
+    plant: PlantConfig,
+    n: int,
+    *,
+    commands: np.ndarray | None = None,
+    path: PathParams | None = None,
+    posture: PostureParams | None = None,
+    faults: Faults = NO_FAULTS,
+    k0: int = 0,
+    state0: np.ndarray | None = None,
+    controller_state: np.ndarray | None = None,
+    disturbance: np.ndarray | None = None,
+    keep_log: bool = True,
+    weight_decimation: int = 0,
+    reference: np.ndarray | None = None,
+    err_from: int = 0,
+    learn: bool = True,
+) -> LoopOutput:
+    """Run ``n`` sampling instants of a closed loop from absolute step ``k0``.
+
+    Parameters
+    ----------
+    controller : object
+        A built-in controller, its spec, a name, or any :class:`VelocityController`.
+    plant : PlantConfig
+        Robot, slip variant, road, T, sub-steps; its seeded disturbance unless
+        ``disturbance`` is given.
+    n : int
+        Sampling intervals to run.
+    commands : numpy.ndarray, optional
+        ``(n, 2)`` velocity commands (v_d [m/s], omega_d [rad/s]); without them the
+        posture controller follows ``path``.
+    path, posture : PathParams, PostureParams, optional
+        The reference path and the fuzzy posture controller (defaults: the paper's).
+    faults : Faults
+        Sensor, actuator and grip faults (:mod:`antislip.loops.faults`).
+    state0 : numpy.ndarray, optional
+        Initial plant state (x, y, theta, v, omega); rest at the origin by default.
+    controller_state : numpy.ndarray, optional
+        The compiled controller's state to advance in place (a DHPController's
+        ``state`` to continue learning); a copy of the spec's ``state0`` by default.
+    disturbance : numpy.ndarray, optional
+        ``(n, 2)`` loads (h_v [N], h_omega [N m]) of eq. (17), held over each step.
+    keep_log, weight_decimation : bool, int
+        Keep the per-step log; log the DHP weights every so many absolute steps (0: no).
+    reference : numpy.ndarray, optional
+        ``(m, 2)`` trajectory the time-aligned distance of the summary is taken against.
+    err_from : int
+        First absolute step of the summary's error window.
+    learn : bool
+        Whether the adaptive critic learns while it drives.
+    """
+    n = _validate.positive_int("steps", n)
+    spec = as_spec(controller)
+    s = (
+        np.zeros(N_STATE)
+        if state0 is None
+        else _validate.finite_array("initial state", state0, (N_STATE,)).copy()
+    )
+    p = plant.params.packed()
+    plant_args = PlantArgs(
+        p,
+        faults.plant_params_after_loss(p),
+        plant.road.arrays,
+        plant.variant_code,
+        plant.T,
+        plant.substeps,
+    )
+    if commands is None:
+        cmd_rows = np.zeros((0, 2))
+    else:
+        cmd_rows = _rows_or_none(commands, n, "commands")
+    pa = (path or PathParams()).packed()
+    cmd = CommandArgs(
+        cmd_rows,
+        commands is None,
+        pa,
+        (posture or PostureParams()).packed(),
+        posture_rule_base().arrays,
+    )
+    if disturbance is not None:
+        dist = _rows_or_none(disturbance, n, "disturbance")
+    elif plant.disturbance != (0.0, 0.0):
+        dist = plant.disturbance_sequence(k0 + n)[k0:]
+    else:
+        dist = np.zeros((0, 2))
+    noisy = faults.noise_v > 0.0 or faults.noise_omega > 0.0
+    flt = FaultArgs(faults.packed(), faults.noise(n, k0) if noisy else np.zeros((0, 2)), dist)
+    dec = _validate.positive_int("decimation", weight_decimation) if weight_decimation else 1
+    first = (k0 + dec - 1) // dec
+    last = (k0 + n - 1) // dec
+    n_w = max(0, last - first + 1) if weight_decimation else 0
+    out = Outputs(
+        np.zeros((n if keep_log else 0, N_LOG)),
+        np.full((n_w, 2 * N_WEIGHTS), np.nan),
+        dec,
+        np.zeros(N_SUMMARY),
+        np.zeros((0, 2)) if reference is None else _validate.finite_array("reference", reference),
+        int(err_from),
+        False,
+    )
+    if spec is not None:
+        cstate = spec.state0.copy() if controller_state is None else controller_state
+        ctrl = ControllerArgs(spec.code, spec.params, cstate, fuzzy_rule_base().arrays, learn)
+        status = run_loop(s, k0, n, plant_args, ctrl, cmd, flt, out)
+    else:
+        assert isinstance(controller, VelocityController)  # as_spec checked it
+        warnings.warn(
+            f"{type(controller).__name__} is a Python controller: it runs step by step "
+            "outside the compiled loop (about a thousand times slower than a built-in one)",
+            SlowControllerWarning,
+            stacklevel=2,
+        )
+        status = _python_loop(controller, s, k0, n, plant_args, cmd, flt, out)
+    done = n if status == STATUS_OK else status - k0 + 1
+    wsteps = np.arange(first, last + 1) * dec if n_w else np.zeros(0, dtype=np.int64)
+    keep = wsteps < k0 + done
+    return LoopOutput(
+        status=int(status),
+        steps_done=int(done),
+        log=out.log[:done] if keep_log else out.log,
+        weight_steps=wsteps[keep],
+        weights=out.weights[keep],
+        summary=out.summary,
+        final_state=s,
+    )
+
+
+def _python_loop(
+    controller: VelocityController,
+    s: np.ndarray,
+    k0: int,
+    n: int,
+    plant: PlantArgs,
+    cmd: CommandArgs,
+    flt: FaultArgs,
+    out: Outputs,
+) -> int:
+    """The instants of :func:`antislip.loops.kernel.run_loop` with a Python controller."""
+    start_summary(out.summary, cmd, out)
+    no_state = np.zeros(0)
+    for k in range(n):
+        kk = k0 + k
+        t = kk * plant.T
+        x, y, v, w = s[0], s[1], s[3], s[4]
+        vd, wd = instant_commands(k, t, s, plant, cmd, flt, out)
+        vm, wm = measured(k, s, flt)
+        tl, tr = controller.step(float(vm), float(wm), float(vd), float(wd))
+        tl = _validate.finite("controller torque tau_l", tl)
+        tr = _validate.finite("controller torque tau_r", tr)
+        if instant_advance(
+            k, kk, t, s, x, y, v, w, vd, wd, tl, tr, 0.0, plant, -1, no_state, cmd, flt, out
+        ):
+            return kk
+    return STATUS_OK
+
+
+__all__ = ["LoopOutput", "SlowControllerWarning", "closed_loop"]
