@@ -4,7 +4,9 @@ Run with ``make bench`` (after ``bench/bench.py``) or ``.venv/bin/python bench/c
 Every figure is the median of ``--repeats`` timed runs in this process (after a warm-up
 call), except where it says otherwise; the machine is printed first. Figures:
 
-1. closed-loop DHP learning steps/s, one run of Simulation 1 (``velocity_learning_loop``),
+1. closed-loop DHP learning steps/s, one run of Simulation 1 (the loop kernel
+   ``antislip.loops.kernel.run_loop`` with what ``run_learning`` gives it: full log, weight
+   log every 10 steps),
    and the same loop with the slow oracle of ``tests/dhp_oracle.py`` (``OracleDHP``) as
    the controller (the plant is the compiled one in both), and their ratio;
 2. batch robot-steps/s (Simulation 1 runs) with 1 and 2 numba threads, and the ratio; and
@@ -40,15 +42,22 @@ from antislip.control.baselines import fuzzy_rule_base  # noqa: E402
 from antislip.control.dhp import S_COV, S_THETA, S_WA, S_WC, S_WV  # noqa: E402
 from antislip.control.dhp_controller import DHPController  # noqa: E402
 from antislip.control.networks import N_WEIGHTS  # noqa: E402
+from antislip.control.path import PathParams  # noqa: E402
+from antislip.control.posture import PostureParams  # noqa: E402
 from antislip.control.vehicle_model import N_THETA  # noqa: E402
 from antislip.experiments.batch import simulation1_batch  # noqa: E402
-from antislip.experiments.learning import (  # noqa: E402
-    N_LOG,
-    STATUS_OK,
-    simulation1_commands,
-    velocity_learning_loop,
-)
+from antislip.experiments.learning import simulation1_commands  # noqa: E402
 from antislip.loops.faults import NO_FAULTS  # noqa: E402
+from antislip.loops.kernel import (  # noqa: E402
+    CommandArgs,
+    ControllerArgs,
+    FaultArgs,
+    Outputs,
+    PlantArgs,
+    run_loop,
+)
+from antislip.loops.log import N_LOG, N_SUMMARY  # noqa: E402
+from antislip.loops.step import STATUS_OK, VC_DHP  # noqa: E402
 from antislip.model.integrate import plant_step  # noqa: E402
 from antislip.model.plant import PlantConfig  # noqa: E402
 from dhp_oracle import from_state  # noqa: E402
@@ -78,21 +87,22 @@ def _verdict(ok: bool) -> str:
 def learning_loop(steps: int, repeats: int, oracle_steps: int) -> float:
     pc = PlantConfig()
     cmd = simulation1_commands(steps, pc.T)
-    dist = np.zeros((steps, 2))
     p = pc.params.packed()
-    faults = NO_FAULTS.packed()
-    noise = np.zeros((steps, 2))
     rb = fuzzy_rule_base().arrays
+    none = np.zeros((0, 2))
+    plant = PlantArgs(p, p, pc.road.arrays, pc.variant_code, pc.T, pc.substeps)
+    commands = CommandArgs(cmd, False, PathParams().packed(), PostureParams().packed(), rb)
+    faults = FaultArgs(NO_FAULTS.packed(), none, none)
 
     def one() -> None:
         ctrl = DHPController(seed=0)
         s = np.zeros(5)
-        log = np.empty((steps, N_LOG))
-        wlog = np.empty((steps // 10 + 1, 2 * N_WEIGHTS))
-        code = velocity_learning_loop(
-            s, cmd, ctrl.state, ctrl._cfg, p, p, faults, noise, rb, pc.variant_code,
-            pc.road.arrays, pc.T, pc.substeps, dist, True, 0, log, wlog, 10,
+        out = Outputs(
+            np.empty((steps, N_LOG)), np.empty((steps // 10 + 1, 2 * N_WEIGHTS)), 10,
+            np.zeros(N_SUMMARY), none, 0, False,
         )  # fmt: skip
+        args = ControllerArgs(VC_DHP, ctrl.settings.packed(), ctrl.state, rb, True)
+        code = run_loop(s, 0, steps, plant, args, commands, faults, out)
         assert code == STATUS_OK
 
     one()  # compile or load the cache
