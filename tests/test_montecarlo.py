@@ -13,12 +13,12 @@ from antislip.app.cli import main
 from antislip.experiments.batch import simulation1_batch
 from antislip.experiments.learning import simulation1
 from antislip.experiments.montecarlo import (
-    ProgressBar,
     random_road,
     simulation1_study,
     simulation2_study,
     summarize,
 )
+from antislip.experiments.progress import ProgressBar
 
 
 def test_simulation1_study_records_match_the_batch():

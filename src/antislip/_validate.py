@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 
@@ -78,3 +78,19 @@ def only_known_keys(what: str, keys: Iterable[str], known: Iterable[str]) -> Non
     unknown = sorted(set(keys) - set(allowed))
     if unknown:
         raise AntislipInputError(f"unknown {what} {unknown[0]!r}; allowed: {', '.join(allowed)}")
+
+
+def ordered_pair(
+    name: str, lo_hi: Sequence[float], lo: float, hi: float, open_lo: bool
+) -> tuple[float, float]:
+    """Return ``(a, b)`` with ``lo < a`` (or ``<=``) ``<= b <= hi``, or raise naming it."""
+    if len(lo_hi) != 2:
+        raise AntislipInputError(f"{name} needs two numbers LO,HI; got {len(lo_hi)}")
+    a, b = (finite(name, float(x)) for x in lo_hi)
+    low_ok = a > lo if open_lo else a >= lo
+    if not (low_ok and a <= b <= hi):
+        bracket = "(" if open_lo else "["
+        raise AntislipInputError(
+            f"{name} = {a:g},{b:g} must satisfy LO <= HI within {bracket}{lo:g}, {hi:g}]"
+        )
+    return a, b

@@ -32,6 +32,7 @@ from antislip.control.dhp_controller import DHPController, DHPSettings
 from antislip.errors import AntislipInputError
 from antislip.experiments.batch import BatchResult, BatchRun, dhp_controller, run_batch
 from antislip.experiments.learning import simulation1
+from antislip.experiments.progress import ProgressBar
 from antislip.experiments.tracking import (
     TrackingConfig,
     VelocityControllerSpec,
@@ -51,43 +52,6 @@ RHO_RANGE = (0.2, 1.0)
 WIDTH_RANGE = (1.0, 4.0)
 #: Runs handed to the kernel per call (the progress bar moves between calls).
 CHUNK = 64
-
-
-# --- progress bar ----------------------------------------------------------------------------
-
-
-class ProgressBar:
-    """A one-line progress bar on stderr, updated in place; silent unless a terminal."""
-
-    def __init__(
-        self, label: str, *, stream: IO[str] | None = None, enabled: bool | None = None
-    ) -> None:
-        self.stream = stream or sys.stderr
-        self.label = label
-        self.enabled = self.stream.isatty() if enabled is None else enabled
-        self.t0 = time.perf_counter()
-        self._shown = False
-
-    def __call__(self, done: int, total: int) -> None:
-        if not self.enabled:
-            return
-        frac = done / total if total else 1.0
-        width = 30
-        bar = "#" * int(round(frac * width))
-        dt = time.perf_counter() - self.t0
-        eta = dt / frac - dt if frac > 0 else 0.0
-        self.stream.write(
-            f"\r{self.label} [{bar:<{width}}] {100 * frac:5.1f}% {done}/{total} runs"
-            f" {dt:6.1f} s, ~{eta:.0f} s left "
-        )
-        self.stream.flush()
-        self._shown = True
-
-    def close(self) -> None:
-        """End the line (if anything was shown)."""
-        if self.enabled and self._shown:
-            self.stream.write("\n")
-            self.stream.flush()
 
 
 # --- records -----------------------------------------------------------------------------------
@@ -253,19 +217,6 @@ def _sim1_records(seeds: np.ndarray, res: BatchResult) -> list[Sim1Record]:
 # --- Simulation 2 on random roads -------------------------------------------------------------
 
 
-def _range(name: str, lo_hi: Sequence[float], lo: float, hi: float, open_lo: bool) -> tuple:
-    if len(lo_hi) != 2:
-        raise AntislipInputError(f"{name} needs two numbers LO,HI; got {len(lo_hi)}")
-    a, b = (_validate.finite(name, float(x)) for x in lo_hi)
-    low_ok = a > lo if open_lo else a >= lo
-    if not (low_ok and a <= b <= hi):
-        bracket = "(" if open_lo else "["
-        raise AntislipInputError(
-            f"{name} = {a:g},{b:g} must satisfy LO <= HI within {bracket}{lo:g}, {hi:g}]"
-        )
-    return a, b
-
-
 def random_road(
     rng: np.random.Generator, rho_range: tuple[float, float], width_range: tuple[float, float]
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -315,8 +266,8 @@ def simulation2_study(
     from ``dhp_seed``) and learns on while it drives.
     """
     runs = _validate.positive_int("runs", runs)
-    rr = _range("rho range", rho_range, 0.0, 1.0, open_lo=True)
-    wr = _range("width range", width_range, 0.0, math.inf, open_lo=True)
+    rr = _validate.ordered_pair("rho range", rho_range, 0.0, 1.0, open_lo=True)
+    wr = _validate.ordered_pair("width range", width_range, 0.0, math.inf, open_lo=True)
     variants = tuple(variants)
     for v in variants:
         PlantConfig(variant=v)
