@@ -237,3 +237,13 @@ def test_the_batch_kernel_logs_what_a_single_run_logs() -> None:
     got = log_series(res.logs[0], TRACKING_SERIES)
     for k in TRACKING_SERIES:
         assert np.array_equal(got[k], single.series[k][:250]), k
+
+
+def test_a_monte_carlo_study_is_a_table_of_runs_by_metrics() -> None:
+    pytest.importorskip("pandas")
+    from antislip.experiments.montecarlo import simulation1_study
+
+    res = simulation1_study(3, seed=4, steps=3100, progress=None)
+    frame = res.to_pandas()
+    assert list(frame["seed"]) == [4, 5, 6]
+    assert np.allclose(frame["rms_v_error"].to_numpy(float), res.column("rms_v_error"))

@@ -137,6 +137,14 @@ class StudyResult:
         ]
         return np.array(out, dtype=float)
 
+    def to_pandas(self) -> Any:
+        """Runs x metrics as a ``pandas.DataFrame``, one row a record (needs antislip[pandas])."""
+        from antislip.result import _optional
+
+        pd = _optional("pandas", "pandas")
+        names = [f.name for f in fields(self.records[0])] if self.records else []
+        return pd.DataFrame([astuple(r) for r in self.records], columns=names)
+
     def to_csv(self) -> str:
         """The records as CSV text (header: the record's fields; empty cell for None)."""
         if not self.records:
