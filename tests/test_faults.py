@@ -118,31 +118,30 @@ def test_noise_is_seen_by_the_controller_only_and_is_seeded() -> None:
     assert not np.array_equal(a.tau_l, c.tau_l)
 
 
-def test_closed_loop_step_measures_with_noise_and_steps_the_true_state() -> None:
+def test_the_loop_measures_with_noise_and_steps_the_true_state() -> None:
     from antislip.control.baselines import fuzzy_rule_base, pi_initial_state
     from antislip.control.spec import pi_controller
-    from antislip.loops.step import VC_PI, closed_loop_step, velocity_command
+    from antislip.loops.log import log_series
+    from antislip.loops.runner import closed_loop
+    from antislip.loops.step import VC_PI, velocity_command
     from antislip.model.integrate import plant_step
 
     spec = pi_controller()
-    rb = fuzzy_rule_base().arrays
-    p = VehicleParams().packed()
-    fld = road("road1").arrays
-    fp = Faults().packed()
-    s = np.array([0.0, 0.0, 0.0, 0.4, 0.1])
-    st = pi_initial_state()
-    tl, tr = closed_loop_step(
-        s, 0.0, 1.0, 0.0, VC_PI, st, spec.params, rb, True, np.zeros(0), 0.05, -0.02, fp,
-        p, p, 0.0, 0.0, 0, fld, 0.01, 2,
-    )  # fmt: skip
-    ref_st = pi_initial_state()
+    pc = PlantConfig()
+    f = Faults(noise_v=0.05, noise_omega=0.02, noise_seed=3)
+    s0 = np.array([0.0, 0.0, 0.0, 0.4, 0.1])
+    out = closed_loop(spec, pc, 1, commands=np.array([[1.0, 0.0]]), faults=f, state0=s0)
+    n_v, n_w = f.noise(1)[0]
     etl, etr = velocity_command(
-        VC_PI, 0.45, 0.08, 1.0, 0.0, ref_st, spec.params, rb, True, np.zeros(0)
-    )
-    assert (tl, tr) == (etl, etr)
-    s_ref = np.array([0.0, 0.0, 0.0, 0.4, 0.1])
-    plant_step(s_ref, etl, etr, 0.0, 0.0, p, 0, fld, 0.01, 2)
-    assert np.array_equal(s, s_ref)  # the plant moved from the true state, not the measured
+        VC_PI, 0.4 + n_v, 0.1 + n_w, 1.0, 0.0, pi_initial_state(), spec.params,
+        fuzzy_rule_base().arrays, True, np.zeros(0),
+    )  # fmt: skip
+    log = log_series(out.log)
+    assert (log["tau_l"][0], log["tau_r"][0]) == (etl, etr)
+    assert log["v"][0] == 0.4  # the log holds the true state
+    s_ref = s0.copy()
+    plant_step(s_ref, etl, etr, 0.0, 0.0, pc.params.packed(), 0, pc.road.arrays, 0.01, 2)
+    assert np.array_equal(out.final_state, s_ref)  # moved from the true state
 
 
 def test_a_diverging_tracking_run_stops_and_keeps_its_rows() -> None:

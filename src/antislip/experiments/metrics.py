@@ -1,6 +1,6 @@
 """Metrics of the paper's comparisons (Sections 4.2 and 4.3).
 
-All functions take plain arrays or :class:`antislip.experiments.tracking.TrackingResult` records and
+All functions take plain arrays or tracking :class:`~antislip.result.RunResult` records and
 return JSON-ready values (``None`` where a quantity does not exist, never NaN).
 """
 

@@ -20,7 +20,7 @@ from antislip import _validate
 from antislip.control.dhp_controller import DHPController, DHPSettings
 from antislip.errors import AntislipInputError
 from antislip.experiments import plotting
-from antislip.experiments.learning import LearningRun, simulation1, write_learning_files
+from antislip.experiments.learning import simulation1, write_learning_files
 from antislip.experiments.metrics import (
     ADAPT_TOL_V,
     max_pairwise_distances,
@@ -29,7 +29,6 @@ from antislip.experiments.metrics import (
 )
 from antislip.experiments.tracking import (
     TrackingConfig,
-    TrackingResult,
     controller_by_name,
     dhp_controller_spec,
     track,
@@ -39,6 +38,7 @@ from antislip.model.params import VehicleParams
 from antislip.model.plant import PlantConfig
 from antislip.model.roads import road
 from antislip.names import CONTROLLERS, VARIANTS
+from antislip.result import RunResult
 
 ROADS = ("road1", "road2", "road3")
 
@@ -78,9 +78,9 @@ class ReproduceConfig:
 
 def run_simulation2(
     ctrl: DHPController | None, cfg: ReproduceConfig, progress: Callable[[str], None]
-) -> dict[str, dict[str, dict[str, TrackingResult]]]:
+) -> dict[str, dict[str, dict[str, RunResult]]]:
     """All controllers on all roads under every variant; DHP starts from ``ctrl``'s weights."""
-    out: dict[str, dict[str, dict[str, TrackingResult]]] = {}
+    out: dict[str, dict[str, dict[str, RunResult]]] = {}
     total = len(cfg.variants) * len(cfg.controllers) * len(ROADS)
     i = 0
     for variant in cfg.variants:
@@ -104,8 +104,8 @@ def run_simulation2(
 
 
 def collect_metrics(
-    sim1: LearningRun | None,
-    sim2: dict[str, dict[str, dict[str, TrackingResult]]],
+    sim1: RunResult | None,
+    sim2: dict[str, dict[str, dict[str, RunResult]]],
     cfg: ReproduceConfig,
 ) -> dict[str, Any]:
     """The metrics.json content."""
@@ -343,7 +343,7 @@ def render_report(metrics: dict[str, Any]) -> str:
 # --- figures -------------------------------------------------------------------------------
 
 
-def _figures(sim1: LearningRun | None, sim2: dict[str, Any], folder: Path) -> list[str]:
+def _figures(sim1: RunResult | None, sim2: dict[str, Any], folder: Path) -> list[str]:
     names = []
     if sim1 is not None:
         save_figure(plotting.plot_learning_tracking(sim1), folder / "sim1_tracking.png")

@@ -88,26 +88,6 @@ def apply_torques(
 
 
 @njit(cache=True)
-def closed_loop_step(
-    s: np.ndarray, t: float, v_d: float, omega_d: float, code: int, cstate: np.ndarray,
-    cparams: np.ndarray, rb: RuleBaseArrays, learn: bool, diag: np.ndarray, noise_v: float,
-    noise_omega: float, faults: np.ndarray, p: np.ndarray, p_lost: np.ndarray, h_v: float,
-    h_omega: float, variant: int, field: FieldArrays, T: float, substeps: int,
-) -> tuple[float, float]:  # fmt: skip
-    """One whole sampling instant for a compiled controller: measure, control, actuate, step.
-
-    The controller sees (v + noise_v, omega + noise_omega); see :func:`apply_torques`.
-    The loop kernel (:mod:`antislip.loops.kernel`) calls the two halves itself.
-    """
-    tl_cmd, tr_cmd = velocity_command(
-        code, s[3] + noise_v, s[4] + noise_omega, v_d, omega_d, cstate, cparams, rb, learn, diag
-    )
-    return apply_torques(
-        s, t, tl_cmd, tr_cmd, faults, p, p_lost, h_v, h_omega, variant, field, T, substeps
-    )
-
-
-@njit(cache=True)
 def distance_to_path(x: float, y: float, pa: np.ndarray) -> float:
     """Distance [m] from (x, y) to the (infinitely extended) reference path of ``pa``.
 
