@@ -9,6 +9,7 @@ import copy
 import math
 import os
 import subprocess
+import sys
 import tempfile
 import tomllib
 from pathlib import Path
@@ -35,7 +36,8 @@ from antislip.model.params import VehicleParams
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
-ANTISLIP = ROOT / ".venv" / "bin" / "antislip"
+#: The console script of the interpreter under test (wherever its environment lives).
+ANTISLIP = Path(sys.executable).parent / "antislip"
 
 
 def _same_npz(a: Path, b: Path) -> None:
@@ -149,13 +151,12 @@ def test_reproduce_defaults_are_the_example() -> None:
     """``antislip reproduce`` and examples/reproduce.toml run the same thing."""
     scn = load_scenario(EXAMPLES / "reproduce.toml")
     assert scn.reproduce_config() == ReproduceConfig()
-    assert scn.output == cli.build_parser().parse_args(["reproduce"]).out
+    assert scn.output == cli.resolve_args(cli.build_parser().parse_args(["reproduce"])).output
 
 
 def test_sim1_example_is_what_antislip_learn_runs() -> None:
     example = load_scenario(EXAMPLES / "sim1_learning.toml")
-    args = cli.build_parser().parse_args(["learn"])
-    plain = load_scenario(None, {"kind": "learn", **cli._scenario_overrides("learn", args, None)})
+    plain = cli.resolve_args(cli.build_parser().parse_args(["learn"]))
     assert plain == Scenario(**{**example.__dict__, "output": plain.output})
 
 

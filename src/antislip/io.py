@@ -2,11 +2,14 @@
 
 Every writer goes to a temporary file in the target folder and renames it into place, so a
 reader never sees a half-written file and an interrupted run never leaves one behind.
+:func:`read_numeric_csv` reads the numeric CSV inputs (torque and command breakpoints).
 """
 
 from __future__ import annotations
 
+import csv
 import json
+import math
 import os
 import tempfile
 from collections.abc import Callable, Mapping
@@ -104,3 +107,80 @@ def check_writable_dir(path: str | os.PathLike[str]) -> Path:
             f"output folder {str(target)!r} cannot be written: {exc.strerror or exc}"
         ) from None
     return target
+
+
+def _short(value: object, limit: int = 60) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def read_numeric_csv(
+    path: str | os.PathLike[str], header: tuple[str, ...], *, what: str = "data"
+) -> list[tuple[float, ...]]:
+    """Read a CSV of finite numbers under a fixed header; the first column strictly increasing.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file: UTF-8 text (a byte-order mark is allowed), comma-separated.
+    header : tuple of str
+        The exact column names of the first line, e.g. ``("t", "tau_l", "tau_r")``.
+    what : str
+        What the rows are, for the messages (``"torque"`` gives "no torque rows").
+
+    Returns
+    -------
+    list of tuple of float
+        One tuple of ``len(header)`` finite numbers per row; blank lines are skipped.
+
+    Raises
+    ------
+    AntislipInputError
+        With one line naming the file (and the line, where one is at fault) when the file
+        cannot be read, is not text, has another header, a row of another length, a value
+        that is not a finite number, a first column that does not increase, or no rows.
+    """
+    n = len(header)
+    names = ",".join(header)
+    rows: list[tuple[float, ...]] = []
+    try:
+        with open(path, newline="", encoding="utf-8-sig") as fh:
+            reader = csv.reader(fh)
+            first = next(reader, None)
+            if first is None or [h.strip() for h in first] != list(header):
+                raise AntislipInputError(
+                    f"{path}: the first line must be the header {names}; got {_short(first)}"
+                )
+            for row in reader:
+                if not row or all(not c.strip() for c in row):
+                    continue
+                where = f"{path}, line {reader.line_num}"
+                if len(row) != n:
+                    raise AntislipInputError(
+                        f"{where}: expected {n} values {names}; got {len(row)}"
+                    )
+                try:
+                    vals = tuple(float(c) for c in row)
+                except ValueError:
+                    raise AntislipInputError(
+                        f"{where}: {_short(row)} are not all numbers"
+                    ) from None
+                if not all(math.isfinite(v) for v in vals):
+                    raise AntislipInputError(f"{where}: {_short(row)} has a non-finite value")
+                if rows and vals[0] <= rows[-1][0]:
+                    raise AntislipInputError(
+                        f"{where}: {header[0]} = {vals[0]:g} after {header[0]} = {rows[-1][0]:g};"
+                        f" {header[0]} must increase strictly"
+                    )
+                rows.append(vals)
+    except OSError as exc:
+        raise AntislipInputError(
+            f"{path}: cannot read {what} file ({exc.strerror or exc})"
+        ) from None
+    except UnicodeDecodeError:
+        raise AntislipInputError(f"{path}: not a text CSV file") from None
+    except csv.Error as exc:
+        raise AntislipInputError(f"{path}: not a readable CSV file ({exc})") from None
+    if not rows:
+        raise AntislipInputError(f"{path}: no {what} rows after the header")
+    return rows

@@ -1,7 +1,8 @@
-"""Running a resolved :class:`antislip.app.scenario.Scenario`: ``antislip run`` and every command.
+"""Running a resolved :class:`antislip.app.schema.Scenario`: ``antislip run`` and every command.
 
-Each command line (``simulate``, ``learn``, ``reproduce``, ``run``) resolves its flags or its
-file into a scenario and calls :func:`run_scenario`: one implementation per kind of run.
+Each command line (``simulate``, ``learn``, ``track``, ``reproduce``, ``montecarlo``, ``run``)
+resolves its flags or its file into a scenario and calls :func:`run_scenario`: one
+implementation per kind of run.
 The output folder always gets the resolved ``scenario.toml``, so any result can be re-run.
 """
 
@@ -18,7 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from antislip.app.scenario import (
+from antislip.app.inputs import read_command_csv
+from antislip.app.schema import (
     COPIED_NAMES,
     SCENARIO_FILE,
     SIMULATION1_COMMANDS,
@@ -27,7 +29,6 @@ from antislip.app.scenario import (
     MonteCarloSpec,
     Scenario,
     SimulateSpec,
-    read_command_csv,
 )
 from antislip.control.dhp_controller import DHPController
 from antislip.errors import AntislipInputError
@@ -94,14 +95,14 @@ def _dhp_controller(scn: Scenario, quiet: bool = False) -> DHPController:
         plant = PlantConfig(params=scn.vehicle, T=scn.T, substeps=scn.substeps)
         ctrl, run = simulation1(scn.seed, ctl.pretrain_steps, ctl.dhp, plant)
         if run.status != "ok":
-            raise AntislipInputError(f"pretraining (controller.pretrain_steps) {run.status}")
+            raise AntislipInputError(f"pretraining (controller.pretrain_steps) {run.status_text}")
         return ctrl
     return DHPController(ctl.dhp, scn.vehicle, scn.T, scn.seed)
 
 
 def _run_simulate(scn: Scenario, out: Path) -> int:
     from antislip.experiments import plotting
-    from antislip.io import save_figure
+    from antislip.io import save_figure, write_npz
     from antislip.model import plant
 
     s = scn.simulate or SimulateSpec()
@@ -115,7 +116,7 @@ def _run_simulate(scn: Scenario, out: Path) -> int:
         tl, tr = s.torque or (2.0, 2.0)
         u = plant.constant_torques(tl, tr, n)
     run = plant.simulate(u, cfg, plant.initial_state(*s.start))
-    run.save(out / "run.npz")
+    write_npz(out / "run.npz", run.arrays())
     if not all(np.all(np.isfinite(a)) for a in run.arrays().values()):
         print(f"antislip run: the simulation diverged; wrote {out / 'run.npz'}", file=sys.stderr)
         return 3
@@ -136,7 +137,11 @@ def _run_simulate(scn: Scenario, out: Path) -> int:
 
 def _run_learn(scn: Scenario, out: Path) -> int:
     from antislip.experiments import plotting
-    from antislip.experiments.learning import run_learning, simulation1_commands
+    from antislip.experiments.learning import (
+        run_learning,
+        simulation1_commands,
+        write_learning_files,
+    )
     from antislip.io import save_figure
     from antislip.model import plant as plant_mod
 
@@ -148,13 +153,13 @@ def _run_learn(scn: Scenario, out: Path) -> int:
     else:
         commands = plant_mod.stepped_torques(read_command_csv(lrn.commands), lrn.steps, cfg.T)
     run = run_learning(ctrl, commands, cfg, decimation=lrn.decimation, faults=scn.faults)
-    run.save(out)
+    write_learning_files(run, out)
     ctrl.save(out / "weights.npz")
     save_figure(plotting.plot_learning_tracking(run), out / "tracking.png")
     save_figure(plotting.plot_learning_weights(run), out / "weights.png")
     m = run.metrics
     if run.status != "ok":
-        print(f"antislip run: {run.status}; wrote what was logged to {out}", file=sys.stderr)
+        print(f"antislip run: {run.status_text}; wrote what was logged to {out}", file=sys.stderr)
         return 3
 
     def num(x: float | None, unit: str) -> str:
@@ -199,7 +204,7 @@ def _run_track(scn: Scenario, out: Path) -> int:
         out / "metrics.json",
         _jsonable(
             {
-                "status": res.status,
+                "status": res.status_text,
                 "summary": summary,
                 "segments": segment_metrics(res),
                 "config": res.config,
@@ -208,7 +213,7 @@ def _run_track(scn: Scenario, out: Path) -> int:
     )
     if res.status != "ok":
         print(
-            f"antislip run: the tracking run {res.status}; wrote what was logged to {out}",
+            f"antislip run: the tracking run {res.status_text}; wrote what was logged to {out}",
             file=sys.stderr,
         )
         return 3
@@ -286,26 +291,36 @@ _RUNNERS: dict[str, Callable[[Scenario, Path], int]] = {
 }
 
 
+def _check_threads(threads: int) -> None:
+    """Refuse a thread count numba cannot run (it would raise a plain ``ValueError``)."""
+    import numba
+
+    from antislip import _validate
+
+    n = _validate.positive_int("threads", threads)
+    most = int(numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
+    if n > most:
+        raise AntislipInputError(f"threads = {n}: at most {most} on this machine")
+
+
 def run_scenario(scenario: Scenario, *, quiet: bool = False, threads: int | None = None) -> int:
     """Run a scenario, write its results and ``scenario.toml`` into its output folder.
 
     ``quiet`` (no progress bar) and ``threads`` (numba threads) change how a Monte Carlo
     study runs, never what it computes, so they are not part of the scenario. Returns the
     exit code: 0 done, 3 the run diverged (what was logged is written). Bad input raises
-    ``ValueError``.
+    :class:`~antislip.errors.AntislipInputError`.
     """
     from antislip.io import check_writable_dir
 
+    if threads is not None:
+        _check_threads(threads)
     out = check_writable_dir(scenario.output)
     # Figures are written only by a run that finishes: drop those of an earlier run here.
     for name in _FIGURES.get(scenario.kind, ()):
         (out / name).unlink(missing_ok=True)
     write_resolved(scenario, out)
     if scenario.kind == "montecarlo":
-        if threads is not None:
-            from antislip import _validate
-
-            _validate.positive_int("threads", threads)
         return _run_montecarlo(scenario, out, quiet=quiet, threads=threads)
     return _RUNNERS[scenario.kind](scenario, out)
 

@@ -4,20 +4,15 @@ from __future__ import annotations
 
 from typing import Any
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 
 from antislip.errors import AntislipInputError
-
-matplotlib.use("Agg", force=False)
-
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.axes import Axes  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-
-from antislip.experiments.metrics import MIN_SEGMENT  # noqa: E402
-from antislip.model.params import VehicleParams  # noqa: E402
-from antislip.model.roads import AntiSlipField, wheel_contacts  # noqa: E402
+from antislip.experiments.metrics import MIN_SEGMENT
+from antislip.model.params import VehicleParams
+from antislip.model.roads import AntiSlipField, wheel_contacts
 
 RHO_CMAP = "RdYlGn"
 
@@ -72,7 +67,7 @@ def plot_path(
 ) -> Figure:
     """The robot's path over the zone map, wheel tracks coloured by their anti-slip factor.
 
-    ``run`` is any record with ``x, y, theta, rho_l, rho_r`` arrays (a Trajectory); ``b``
+    ``run`` is any record with ``x, y, theta, rho_l, rho_r`` arrays (any run); ``b``
     is the robot's half axle width [m] (Table 1's by default).
     """
     fig, ax = _axes(ax)
@@ -107,7 +102,7 @@ def close(fig: Figure) -> None:
 def plot_learning_tracking(run: Any, fig: Figure | None = None) -> Figure:
     """Velocity tracking of a learning run: v, omega against commands, and the errors.
 
-    ``run`` is a :class:`antislip.experiments.learning.LearningRun`.
+    ``run`` is a :class:`~antislip.result.RunResult` of a learning run.
     """
     fig = fig or Figure(figsize=(9.0, 7.5), layout="constrained")
     axes = fig.subplots(4, 1, sharex=True)
@@ -174,7 +169,7 @@ def plot_trajectories(
 ) -> Figure:
     """Figs. 6/7: the tracked paths on several roads, with the reference and zone edges.
 
-    ``runs`` maps a road name to a :class:`antislip.experiments.tracking.TrackingResult`.
+    ``runs`` maps a road name to a tracking :class:`~antislip.result.RunResult`.
     """
     from antislip.model.roads import FIVE_BAND_EDGES
 

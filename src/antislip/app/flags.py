@@ -1,0 +1,379 @@
+"""The flags of the ``antislip`` commands: the argument parser and each flag's scenario key.
+
+Every scenario flag defaults to ``None`` (not given), so a flag left out never overrides a
+scenario file or a default; its help text shows the default the scenario takes, read from
+the records (:class:`~antislip.model.plant.PlantConfig`,
+:class:`~antislip.control.dhp_controller.DHPSettings`, the ``*Spec`` records of
+:mod:`antislip.app.schema`), so no default is written twice. :data:`SCENARIO_KEYS` maps each
+command's flags to the scenario key paths they set.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+from typing import Any
+
+from antislip._version import __version__
+from antislip.app.schema import (
+    DEFAULT_OUTPUT,
+    DEFAULT_PRETRAIN_STEPS,
+    DEFAULT_ROAD,
+    ControllerSpec,
+    LearnSpec,
+    MonteCarloSpec,
+    ReproduceSpec,
+    RoadSpec,
+    Scenario,
+    SimulateSpec,
+    field_default,
+)
+from antislip.control.dhp_controller import DHPSettings
+from antislip.model.params import VehicleParams
+from antislip.model.plant import PlantConfig
+
+#: The exit code of a usage error (argparse's and the command line's alike).
+EXIT_USAGE = 2
+#: The example scenario ``antislip run --help`` names (a test checks that it exists).
+RUN_EXAMPLE = "examples/sim1_learning.toml"
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports errors in one line with exit code 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
+
+
+def _float_tuple(text: str, n: int) -> tuple[float, ...]:
+    parts = text.split(",")
+    try:
+        values = tuple(float(t) for t in parts)
+    except ValueError:
+        values = ()
+    if len(values) != n or len(parts) != n:
+        names = "a,b" if n == 2 else "a,b,c"
+        raise argparse.ArgumentTypeError(f"{text!r} is not {n} comma-separated numbers {names}")
+    return values
+
+
+def _float_pair(text: str) -> tuple[float, float]:
+    a, b = _float_tuple(text, 2)
+    return a, b
+
+
+def _float_triple(text: str) -> tuple[float, float, float]:
+    a, b, c = _float_tuple(text, 3)
+    return a, b, c
+
+
+#: Options whose value is a comma-separated list that may start with a minus sign.
+_LIST_OPTIONS = ("--torque", "--start", "--disturbance")
+
+
+def join_negative_lists(argv: Sequence[str]) -> list[str]:
+    """Turn ``--torque -1,2`` into ``--torque=-1,2`` (argparse takes "-1,2" for an option)."""
+    out: list[str] = []
+    it = iter(argv)
+    for a in it:
+        if a in _LIST_OPTIONS:
+            nxt = next(it, None)
+            if nxt is None:
+                out.append(a)
+            elif nxt.startswith("-") and (nxt[1:2].isdigit() or nxt[1:2] == "."):
+                out.append(f"{a}={nxt}")
+            else:
+                out.extend([a, nxt])
+        else:
+            out.append(a)
+    return out
+
+
+# --- defaults, as the records hold them ----------------------------------------------------
+
+
+def _show(value: Any) -> str:
+    """A default as a user types it: ``0.01``, ``2,2``, ``paper,traction``."""
+    if isinstance(value, tuple | list):
+        return ",".join(_show(v) for v in value)
+    if isinstance(value, float):
+        return f"{value:g}"
+    return str(value)
+
+
+def _default(cls: type, name: str) -> str:
+    """``default X``: the default of field ``name`` of the record ``cls``, for a help text."""
+    return f"default {_show(field_default(cls, name))}"
+
+
+def _dhp(name: str) -> str:
+    return f"default {_show(getattr(DHPSettings(), name))}"
+
+
+# --- the flags of each command, as scenario key paths -------------------------------------
+
+#: Each command's flags (argparse dests) as scenario key paths: a flag given (not None) is
+#: laid over the scenario file of ``--scenario``, or over the defaults.
+SCENARIO_KEYS: dict[str, dict[str, str]] = {
+    "simulate": {
+        "road": "road.name", "variant": "plant.variant", "smoothing": "road.smoothing",
+        "T": "plant.T", "substeps": "plant.substeps", "friction": "vehicle.wheel_friction",
+        "disturbance": "plant.disturbance", "seed": "plant.disturbance_seed",
+        "torque": "simulate.torque", "steps": "simulate.torque_steps",
+        "torque_csv": "simulate.torque_csv", "duration": "simulate.duration",
+        "start": "simulate.start", "out": "output.folder",
+    },
+    "learn": {
+        "seed": "seed", "steps": "learn.steps", "alpha": "controller.dhp.alpha",
+        "eta": "controller.dhp.eta", "gamma": "controller.dhp.gamma",
+        "copy_period": "controller.dhp.copy_period", "model": "controller.dhp.model",
+        "variant": "plant.variant", "T": "plant.T", "substeps": "plant.substeps",
+        "decimation": "learn.decimation", "out": "output.folder",
+    },
+    "track": {
+        "controller": "controller.name", "weights": "controller.weights",
+        "pretrain_steps": "controller.pretrain_steps", "seed": "seed",
+        "road": "road.name", "variant": "plant.variant", "smoothing": "road.smoothing",
+        "T": "plant.T", "substeps": "plant.substeps", "friction": "vehicle.wheel_friction",
+        "disturbance": "plant.disturbance", "disturbance_seed": "plant.disturbance_seed",
+        "extra_time": "track.extra_time", "out": "output.folder",
+    },
+    "reproduce": {
+        "out": "output.folder", "seed": "seed", "sim1_steps": "reproduce.sim1_steps",
+        "variants": "reproduce.variants", "weights": "controller.weights",
+    },
+    "montecarlo": {
+        "out": "output.folder", "seed": "seed", "study": "montecarlo.study",
+        "runs": "montecarlo.runs", "steps": "montecarlo.steps", "variant": "montecarlo.variant",
+        "rho_range": "montecarlo.rho_range", "width_range": "montecarlo.width_range",
+        "variants": "montecarlo.variants", "controllers": "montecarlo.controllers",
+        "dhp_seed": "montecarlo.dhp_seed", "weights": "montecarlo.weights",
+    },
+}  # fmt: skip
+#: Flags whose value is a comma-separated list of names.
+NAME_LISTS = ("variants", "controllers")
+
+
+# --- the parser -----------------------------------------------------------------------------
+
+
+def _add_plant_args(p: argparse.ArgumentParser, kind: str, disturbance_seed: str) -> None:
+    """The flags of the simulated robot and its ground (``disturbance_seed``: its flag)."""
+    p.add_argument(
+        "--road",
+        help=f"road1, road2, road3 or constant:RHO (default {DEFAULT_ROAD[kind]})",
+    )
+    p.add_argument(
+        "--variant", help=f"slip model: paper or traction ({_default(PlantConfig, 'variant')})"
+    )
+    p.add_argument(
+        "--smoothing",
+        type=float,
+        help=f"zone-edge blend width [m] ({_default(RoadSpec, 'smoothing')}: hard edges)",
+    )
+    p.add_argument("--T", type=float, help=f"sampling interval [s] ({_default(PlantConfig, 'T')})")
+    p.add_argument(
+        "--substeps",
+        type=int,
+        help=f"RK4 sub-steps per interval ({_default(PlantConfig, 'substeps')})",
+    )
+    p.add_argument(
+        "--friction",
+        type=float,
+        help=f"viscous wheel friction [N m s/rad] ({_default(VehicleParams, 'wheel_friction')})",
+    )
+    p.add_argument(
+        "--disturbance", type=_float_pair, metavar="A_V,A_OMEGA",
+        help="bounds of a seeded uniform disturbance [N, N m] "
+        f"({_default(PlantConfig, 'disturbance')}: none)",
+    )  # fmt: skip
+    p.add_argument(
+        disturbance_seed,
+        type=int,
+        help=f"seed of the disturbance ({_default(PlantConfig, 'seed')})",
+    )
+
+
+def _add_scenario_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--scenario", metavar="FILE", help="scenario file; flags given override it")
+
+
+def _out_help(kind: str) -> str:
+    return f"output folder (default {DEFAULT_OUTPUT[kind]})"
+
+
+def _add_simulate(sub: Any) -> None:
+    sim = sub.add_parser(
+        "simulate", help="drive the robot open loop and plot its path over the zone map"
+    )
+    _add_plant_args(sim, "simulate", "--seed")
+    sim.add_argument(
+        "--torque",
+        type=_float_pair,
+        metavar="TAU_L,TAU_R",
+        help=f"constant torques [N m] ({_default(SimulateSpec, 'torque')})",
+    )
+    sim.add_argument("--steps", metavar="T:TL,TR;...", help="stepped torques, e.g. '0:2,2;3:4,1'")
+    sim.add_argument(
+        "--torque-csv",
+        metavar="FILE",
+        help="CSV with header t,tau_l,tau_r (held until the next row)",
+    )
+    sim.add_argument(
+        "--duration", type=float, help=f"simulated time [s] ({_default(SimulateSpec, 'duration')})"
+    )
+    sim.add_argument(
+        "--start", type=_float_triple, metavar="X,Y,THETA",
+        help=f"initial pose [m, m, rad] ({_default(SimulateSpec, 'start')})",
+    )  # fmt: skip
+    sim.add_argument("--out", help=_out_help("simulate"))
+    _add_scenario_arg(sim)
+
+
+def _add_learn(sub: Any) -> None:
+    lrn = sub.add_parser("learn", help="Simulation 1: the adaptive critic learns from scratch")
+    lrn.add_argument(
+        "--seed", type=int, help=f"seed of the initial weights ({_default(Scenario, 'seed')})"
+    )
+    lrn.add_argument("--steps", type=int, help=f"sampling steps ({_default(LearnSpec, 'steps')})")
+    lrn.add_argument("--alpha", type=float, help=f"action learning rate ({_dhp('alpha')})")
+    lrn.add_argument("--eta", type=float, help=f"verification learning rate ({_dhp('eta')})")
+    lrn.add_argument("--gamma", type=float, help=f"discount factor in (0, 1] ({_dhp('gamma')})")
+    lrn.add_argument("--copy-period", type=int, help=f"critic copy period ({_dhp('copy_period')})")
+    lrn.add_argument("--model", help=f"vehicle model: fixed or rls ({_dhp('model')})")
+    lrn.add_argument(
+        "--variant", help=f"slip model: paper or traction ({_default(PlantConfig, 'variant')})"
+    )
+    lrn.add_argument(
+        "--T", type=float, help=f"sampling interval [s] ({_default(PlantConfig, 'T')})"
+    )
+    lrn.add_argument(
+        "--substeps",
+        type=int,
+        help=f"RK4 sub-steps per interval ({_default(PlantConfig, 'substeps')})",
+    )
+    lrn.add_argument(
+        "--decimation",
+        type=int,
+        help=f"log weights every N steps ({_default(LearnSpec, 'decimation')})",
+    )
+    lrn.add_argument("--out", help=_out_help("learn"))
+    _add_scenario_arg(lrn)
+
+
+def _add_track(sub: Any) -> None:
+    trk = sub.add_parser(
+        "track", help="Simulation 2: track the left-turn path with a velocity controller"
+    )
+    trk.add_argument(
+        "--controller",
+        choices=("fuzzy", "pi", "dhp"),
+        help=f"velocity controller ({_default(ControllerSpec, 'name')})",
+    )
+    trk.add_argument("--weights", metavar="FILE", help="DHP start weights (from 'antislip learn')")
+    trk.add_argument(
+        "--pretrain-steps",
+        type=int,
+        help="DHP without --weights: Simulation 1 steps to pretrain with "
+        f"(default {DEFAULT_PRETRAIN_STEPS})",
+    )
+    trk.add_argument(
+        "--seed",
+        type=int,
+        help=f"seed of the DHP weights and pretraining ({_default(Scenario, 'seed')})",
+    )
+    _add_plant_args(trk, "track", "--disturbance-seed")
+    trk.add_argument(
+        "--extra-time",
+        type=float,
+        help=f"time [s] run on after the path ends ({_default(Scenario, 'extra_time')})",
+    )
+    trk.add_argument("--out", help=_out_help("track"))
+    _add_scenario_arg(trk)
+
+
+def _add_reproduce(sub: Any) -> None:
+    rep = sub.add_parser("reproduce", help="Simulations 1-3 of the paper, figures and REPORT.md")
+    rep.add_argument("--out", help=_out_help("reproduce"))
+    rep.add_argument("--seed", type=int, help=f"Simulation 1 seed ({_default(Scenario, 'seed')})")
+    rep.add_argument(
+        "--sim1-steps",
+        type=int,
+        help=f"Simulation 1 length ({_default(ReproduceSpec, 'sim1_steps')})",
+    )
+    rep.add_argument("--variants", help=f"slip variants ({_default(ReproduceSpec, 'variants')})")
+    rep.add_argument(
+        "--weights", help="start Simulation 2 from this weights file, skip Simulation 1"
+    )
+    _add_scenario_arg(rep)
+
+
+def _add_montecarlo(sub: Any) -> None:
+    mc = sub.add_parser(
+        "montecarlo", help="Simulation 1 over many seeds or Simulation 2 over random roads"
+    )
+
+    def d(name: str) -> str:
+        return _default(MonteCarloSpec, name)
+
+    mc.add_argument("--study", help=f"sim1 (seeds) or sim2 (random roads) ({d('study')})")
+    mc.add_argument("--runs", type=int, help=f"seeds or roads ({d('runs')})")
+    mc.add_argument(
+        "--seed", type=int, help=f"first seed / road seed ({_default(Scenario, 'seed')})"
+    )
+    mc.add_argument("--steps", type=int, help=f"sim1: steps per run ({d('steps')})")
+    mc.add_argument("--variant", help=f"sim1: slip variant ({d('variant')})")
+    mc.add_argument(
+        "--rho-range", type=_float_pair, metavar="LO,HI",
+        help=f"sim2: range of the random anti-slip factors, in (0, 1] ({d('rho_range')})",
+    )  # fmt: skip
+    mc.add_argument(
+        "--width-range", type=_float_pair, metavar="LO,HI",
+        help=f"sim2: range of the inner band widths [m] ({d('width_range')})",
+    )  # fmt: skip
+    mc.add_argument("--variants", help=f"sim2: slip variants ({d('variants')})")
+    mc.add_argument("--controllers", help=f"sim2: velocity controllers ({d('controllers')})")
+    mc.add_argument("--weights", help="sim2: DHP start weights file (default: Simulation 1)")
+    mc.add_argument(
+        "--dhp-seed", type=int, help=f"sim2: Simulation 1 seed for DHP ({d('dhp_seed')})"
+    )
+    mc.add_argument("--threads", type=int, help="numba threads (default: all cores)")
+    mc.add_argument("--quiet", action="store_true", help="no progress bar")
+    mc.add_argument("--out", help=_out_help("montecarlo"))
+    _add_scenario_arg(mc)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``antislip`` command.
+
+    Every scenario flag defaults to ``None`` (not given); its help text shows the default the
+    scenario takes from the records.
+    """
+    parser = _Parser(
+        prog="antislip",
+        description="adaptive critic (DHP) anti-slip velocity control of a wheeled robot.",
+    )
+    parser.add_argument("--version", action="version", version=f"antislip {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    _add_simulate(sub)
+    _add_learn(sub)
+    _add_track(sub)
+    _add_reproduce(sub)
+    _add_montecarlo(sub)
+    run = sub.add_parser("run", help="run a scenario file (TOML; see README, 'Scenario files')")
+    run.add_argument("file", metavar="FILE", help=f"the scenario file, e.g. {RUN_EXAMPLE}")
+    run.add_argument(
+        "--set", action="append", metavar="KEY.PATH=VALUE",
+        help="override one key of the file, e.g. --set plant.T=0.02 (repeatable)",
+    )  # fmt: skip
+    return parser
+
+
+__all__ = [
+    "EXIT_USAGE",
+    "NAME_LISTS",
+    "RUN_EXAMPLE",
+    "SCENARIO_KEYS",
+    "build_parser",
+    "join_negative_lists",
+]

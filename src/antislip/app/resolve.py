@@ -1,0 +1,441 @@
+"""Resolving a scenario: the raw tables of a file, with overrides, into a checked :class:`Scenario`.
+
+:func:`load_scenario` reads a file (:func:`~antislip.app.inputs.read_scenario_file`), lays
+the overrides over it and validates every table into a frozen
+:class:`~antislip.app.schema.Scenario` with every default filled in; the defaults are the
+records' own (:class:`~antislip.model.plant.PlantConfig`, the ``*Spec`` records,
+:class:`~antislip.control.dhp_controller.DHPSettings`, ...). Files the scenario names
+(weights, command and torque CSVs) are read now, so a bad one fails before a run starts.
+
+Every problem ends in one :class:`~antislip.errors.AntislipInputError` line naming the file,
+the key path (for example ``vehicle.m_c``), the value found and what is allowed; unknown keys
+get a "did you mean" suggestion.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+from antislip.app.inputs import apply_overrides, read_command_csv, read_scenario_file
+from antislip.app.schema import (
+    ALL_SECTIONS,
+    CONTROLLER_KEYS,
+    CONTROLLER_NAMES,
+    DEFAULT_OUTPUT,
+    DEFAULT_PRETRAIN_STEPS,
+    DEFAULT_ROAD,
+    KINDS,
+    MAX_STEPS,
+    MAX_SUBSTEPS,
+    MAX_ZONES,
+    SECTIONS,
+    SIMULATION1_COMMANDS,
+    TOP_KEYS,
+    ControllerSpec,
+    LearnSpec,
+    MonteCarloSpec,
+    ReproduceSpec,
+    RoadSpec,
+    Scenario,
+    SimulateSpec,
+    field_default,
+)
+from antislip.app.validation import (
+    Table,
+    all_numbers,
+    bad,
+    field_names,
+    number,
+    path_in,
+    record,
+    suggest,
+    to_float,
+    to_floats,
+    to_int,
+    to_names,
+    to_path_text,
+    to_str,
+)
+from antislip.control.baselines import FuzzyVelocityParams, PIParams
+from antislip.control.dhp_controller import DHPController, DHPSettings
+from antislip.control.gains import DESIGNED_FUZZY, DESIGNED_PI
+from antislip.control.path import PathParams
+from antislip.control.posture import PostureParams
+from antislip.errors import AntislipInputError
+from antislip.loops.faults import NO_FAULTS, WHEELS, Faults
+from antislip.model.params import VARIANTS, VehicleParams
+from antislip.model.plant import PlantConfig
+from antislip.model.roads import ROAD_ZONE_VALUES, Polygon, Rectangle
+
+
+def load_scenario(
+    path: str | os.PathLike[str] | None = None, overrides: Mapping[str, Any] | None = None
+) -> Scenario:
+    """Read, override and validate a scenario; ``path = None`` starts from an empty file.
+
+    ``overrides`` maps dotted key paths (``"plant.T"``) to values, applied before validation.
+    Relative paths inside the file are relative to the file's folder; relative paths in
+    ``overrides`` are relative to the working directory.
+
+    Parameters
+    ----------
+    path : str or path-like, optional
+        The scenario file (TOML).
+    overrides : Mapping, optional
+        Dotted key path -> value, laid over the file (:func:`~antislip.app.inputs.apply_overrides`).
+
+    Returns
+    -------
+    Scenario
+        The resolved scenario, every default filled in.
+
+    Raises
+    ------
+    AntislipInputError
+        One line naming the file, the key path, the value found and what is allowed.
+    """
+    where = f"{os.fspath(path)}: " if path is not None else ""
+    try:
+        raw = read_scenario_file(path) if path is not None else {}
+        if isinstance(raw.get("road"), str):  # shorthand: road = "road2"
+            raw["road"] = {"name": raw["road"]}
+        apply_overrides(raw, overrides or {})
+        base = Path(path).resolve().parent if path is not None else Path.cwd()
+        return _resolve(raw, base, os.fspath(path) if path is not None else None)
+    except AntislipInputError as exc:
+        raise AntislipInputError(f"{where}{exc}") from None
+
+
+def _default(name: str) -> Any:
+    """The default of :class:`Scenario` field ``name`` (those follow ``PlantConfig``'s)."""
+    return field_default(Scenario, name)
+
+
+def _resolve(raw: dict[str, Any], base: Path, source: str | None) -> Scenario:
+    """The scenario of the raw tables ``raw``; relative paths are taken from ``base``."""
+    top = Table(raw, "", TOP_KEYS)
+    kind = top.get("kind", lambda k, v: to_str(k, v, KINDS))
+    for sec in ALL_SECTIONS:
+        if sec in raw and sec not in SECTIONS[kind]:
+            users = [k for k in KINDS if sec in SECTIONS[k]]
+            raise AntislipInputError(
+                f"[{sec}] is not used by kind = {kind!r} (it belongs to kind "
+                f"{' or '.join(map(repr, users))}); remove it"
+            )
+    seed = top.get("seed", lambda k, v: to_int(k, v, 0), field_default(Scenario, "seed"))
+    out_t = top.sub("output", ("folder",))
+    output = out_t.get("folder", to_path_text, DEFAULT_OUTPUT[kind])
+    veh_t = top.sub("vehicle", field_names(VehicleParams))
+    vehicle = record(veh_t, VehicleParams, VehicleParams(), all_numbers(VehicleParams))
+    scn: dict[str, Any] = {"kind": kind, "seed": seed, "output": output, "vehicle": vehicle}
+    if "plant" in SECTIONS[kind]:
+        pl = top.sub("plant", ("variant", "T", "substeps", "disturbance", "disturbance_seed"))
+        scn["variant"] = pl.get("variant", lambda k, v: to_str(k, v, VARIANTS), _default("variant"))
+        scn["T"] = pl.get("T", lambda k, v: to_float(k, v, lo=0.0, hi=1.0), _default("T"))
+        scn["substeps"] = pl.get(
+            "substeps", lambda k, v: to_int(k, v, 1, MAX_SUBSTEPS), _default("substeps")
+        )
+        dist = pl.get("disturbance", lambda k, v: to_floats(k, v, 2), _default("disturbance"))
+        for i, d in enumerate(dist):
+            if d < 0.0:
+                raise bad(f"plant.disturbance[{i}]", d, "must be a number >= 0")
+        scn["disturbance"] = dist
+        scn["disturbance_seed"] = pl.get(
+            "disturbance_seed", lambda k, v: to_int(k, v, 0), _default("disturbance_seed")
+        )
+        scn["road"] = _road(top, DEFAULT_ROAD[kind])
+    T = scn.get("T", _default("T"))
+    if kind == "simulate":
+        scn["simulate"] = _simulate(top.sub("simulate", _SIM_KEYS), base, T)
+    if kind == "learn":
+        scn["learn"] = _learn(
+            top.sub("learn", ("steps", "duration", "decimation", "commands")), base, T
+        )
+    if kind == "track":
+        scn["path"] = record(
+            top.sub("path", field_names(PathParams)),
+            PathParams,
+            PathParams(),
+            all_numbers(PathParams),
+        )
+        scn["posture"] = record(
+            top.sub("posture", field_names(PostureParams)),
+            PostureParams,
+            PostureParams(),
+            all_numbers(PostureParams),
+        )
+        trk = top.sub("track", ("extra_time",))
+        scn["extra_time"] = trk.get(
+            "extra_time", lambda k, v: to_float(k, v, lo=0.0, lo_open=False), _default("extra_time")
+        )
+        n = math.ceil((scn["path"].duration + scn["extra_time"]) / T)
+        if n > MAX_STEPS:
+            raise AntislipInputError(
+                f"path and track.extra_time take {n} steps of plant.T = {T:g} s; "
+                f"at most {MAX_STEPS}"
+            )
+    if "controller" in SECTIONS[kind]:
+        scn["controller"] = _controller(top, kind, base, vehicle, T)
+    if "faults" in SECTIONS[kind]:
+        scn["faults"] = record(
+            top.sub("faults", field_names(Faults)), Faults, NO_FAULTS, _FAULT_CONVS
+        )
+    if kind == "reproduce":
+        rep = top.sub("reproduce", ("sim1_steps", "variants", "controllers"))
+        from antislip.experiments.reproduce import CONTROLLERS
+        from antislip.experiments.reproduce import VARIANTS as REP_VARIANTS
+
+        d = ReproduceSpec()
+        scn["reproduce"] = ReproduceSpec(
+            sim1_steps=rep.get("sim1_steps", lambda k, v: to_int(k, v, 1, MAX_STEPS), d.sim1_steps),
+            variants=rep.get("variants", lambda k, v: to_names(k, v, REP_VARIANTS), d.variants),
+            controllers=rep.get(
+                "controllers", lambda k, v: to_names(k, v, CONTROLLERS), d.controllers
+            ),
+        )
+    if kind == "montecarlo":
+        scn["montecarlo"] = _montecarlo(top.sub("montecarlo", field_names(MonteCarloSpec)), base)
+    return Scenario(**scn, source=source)
+
+
+def _montecarlo(t: Table, base: Path) -> MonteCarloSpec:
+    from antislip.experiments.montecarlo import CONTROLLERS as MC_CONTROLLERS
+    from antislip.experiments.montecarlo import STUDIES
+
+    def rng(k: str, v: object, lo_open: bool) -> tuple[float, float]:
+        lo, hi = to_floats(k, v, 2)
+        if not (lo > 0.0 if lo_open else lo >= 0.0) or hi < lo:
+            raise bad(
+                k, v, "must be [lo, hi] with " + ("0 < lo" if lo_open else "0 <= lo") + " <= hi"
+            )
+        return lo, hi
+
+    d = MonteCarloSpec()
+    rho = t.get("rho_range", lambda k, v: rng(k, v, True), d.rho_range)
+    if rho[1] > 1.0:
+        raise bad(t.key("rho_range"), list(rho), "must lie in (0, 1]")
+    # Monte Carlo studies run the Table-1 robot at T = 0.01 s (PlantConfig's defaults).
+    plant = PlantConfig()
+    weights = _weights_file(t, base, plant.params, plant.T)
+    return MonteCarloSpec(
+        study=t.get("study", lambda k, v: to_str(k, v, STUDIES), d.study),
+        runs=t.get("runs", lambda k, v: to_int(k, v, 1, 1_000_000), d.runs),
+        steps=t.get("steps", lambda k, v: to_int(k, v, 1, MAX_STEPS), d.steps),
+        variant=t.get("variant", lambda k, v: to_str(k, v, VARIANTS), d.variant),
+        rho_range=rho,
+        width_range=t.get("width_range", lambda k, v: rng(k, v, True), d.width_range),
+        variants=t.get("variants", lambda k, v: to_names(k, v, tuple(VARIANTS)), d.variants),
+        controllers=t.get(
+            "controllers", lambda k, v: to_names(k, v, MC_CONTROLLERS), d.controllers
+        ),
+        dhp_seed=t.get("dhp_seed", lambda k, v: to_int(k, v, 0), d.dhp_seed),
+        weights=weights,
+    )
+
+
+_FAULT_CONVS: dict[str, Callable[[str, Any], Any]] = {
+    "noise_v": lambda k, v: to_float(k, v, lo=0.0, lo_open=False),
+    "noise_omega": lambda k, v: to_float(k, v, lo=0.0, lo_open=False),
+    "noise_seed": lambda k, v: to_int(k, v, 0),
+    "torque_saturation": lambda k, v: to_float(k, v, lo=0.0, allow_inf=True),
+    "weak_wheel": lambda k, v: to_str(k, v, WHEELS),
+    "weak_factor": lambda k, v: to_float(k, v, lo=0.0, hi=1.0),
+    "grip_loss_wheel": lambda k, v: to_str(k, v, WHEELS),
+    "grip_loss_time": lambda k, v: to_float(k, v, lo=0.0, lo_open=False),
+    "grip_loss_rho": lambda k, v: to_float(k, v, lo=0.0, hi=1.0),
+}
+
+
+def _road(top: Table, default_name: str) -> RoadSpec:
+    t = top.sub("road", ("name", "default", "smoothing", "rectangles", "polygons"))
+
+    def name_conv(k: str, v: object) -> str:
+        builtin = (*ROAD_ZONE_VALUES, "zones")
+        allowed = f"allowed: {', '.join(map(repr, builtin))} or 'constant:RHO' with RHO in (0, 1]"
+        if not isinstance(v, str):
+            raise bad(k, v, allowed)
+        if v.startswith("constant:"):
+            try:
+                rho = float(v.split(":", 1)[1])
+            except ValueError:
+                raise bad(k, v, allowed) from None
+            if not 0.0 < rho <= 1.0:  # also refuses nan
+                raise bad(k, v, allowed)
+            return f"constant:{rho!r}"
+        if v not in builtin:
+            raise bad(k, v, allowed + suggest(v, builtin))
+        return v
+
+    name = t.get("name", name_conv, default_name)
+    if t.has("default") and name != "zones":
+        raise bad("road.default", t.data["default"], 'only used with road.name = "zones"')
+    default = t.get(
+        "default", lambda k, v: to_float(k, v, lo=0.0, hi=1.0), field_default(RoadSpec, "default")
+    )
+    smoothing = t.get(
+        "smoothing",
+        lambda k, v: to_float(k, v, lo=0.0, lo_open=False),
+        field_default(RoadSpec, "smoothing"),
+    )
+    rects: list[Rectangle] = []
+    polys: list[Polygon] = []
+    for kind, out in (("rectangles", rects), ("polygons", polys)):
+        items = t.data.get(kind, [])
+        if not isinstance(items, list) or not all(isinstance(x, dict) for x in items):
+            raise bad(f"road.{kind}", items, f"must be an array of tables ([[road.{kind}]])")
+        if len(items) > MAX_ZONES:
+            raise bad(f"road.{kind}", f"{len(items)} zones", f"at most {MAX_ZONES}")
+        for i, item in enumerate(items):
+            key = f"road.{kind}[{i}]"
+            if kind == "rectangles":
+                z = Table(item, key, ("x_min", "x_max", "y_min", "y_max", "rho"))
+                b = {
+                    n: z.get(n, lambda k, v: to_float(k, v, allow_inf=True))
+                    for n in ("x_min", "x_max", "y_min", "y_max")
+                }
+                rho = z.get("rho", lambda k, v: to_float(k, v, lo=0.0, hi=1.0))
+                if not (b["x_min"] < b["x_max"] and b["y_min"] < b["y_max"]):
+                    raise bad(key, item, "needs x_min < x_max and y_min < y_max")
+                out.append(Rectangle(rho=rho, **b))  # type: ignore[arg-type]
+            else:
+                z = Table(item, key, ("vertices", "rho"))
+                verts = z.get("vertices", _vertices)
+                rho = z.get("rho", lambda k, v: to_float(k, v, lo=0.0, hi=1.0))
+                out.append(Polygon(vertices=verts, rho=rho))  # type: ignore[arg-type]
+    if smoothing > 0.0 and polys:
+        raise bad("road.smoothing", smoothing, "must be 0 when the road has polygons")
+    return RoadSpec(name, default, smoothing, tuple(rects), tuple(polys))
+
+
+def _vertices(key: str, value: object) -> tuple[tuple[float, float], ...]:
+    what = "must be a list of at least 3 [x, y] points"
+    if not isinstance(value, list) or len(value) < 3 or len(value) > 10_000:
+        raise bad(key, value, what)
+    pts = []
+    for i, pt in enumerate(value):
+        x, y = to_floats(f"{key}[{i}]", pt, 2)
+        pts.append((x, y))
+    return tuple(pts)
+
+
+_SIM_KEYS = ("torque", "torque_steps", "torque_csv", "duration", "start")
+
+
+def _simulate(t: Table, base: Path, T: float) -> SimulateSpec:
+    from antislip.model import plant
+
+    d = SimulateSpec()
+    given = [k for k in ("torque", "torque_steps", "torque_csv") if t.has(k)]
+    if len(given) > 1:
+        raise AntislipInputError(
+            f"simulate.{given[0]} and simulate.{given[1]}: give only one of simulate.torque, "
+            "simulate.torque_steps and simulate.torque_csv"
+        )
+    torque = t.get("torque", lambda k, v: to_floats(k, v, 2), None)
+    steps = t.get("torque_steps", to_str, None)
+    if steps is not None:
+        try:
+            plant.stepped_torques(plant.parse_steps(steps), 1, T)
+        except AntislipInputError as exc:
+            raise bad("simulate.torque_steps", steps, str(exc)) from None
+    csv_path = t.get("torque_csv", lambda k, v: path_in(base, k, v), None)
+    if csv_path is not None:
+        try:
+            plant.stepped_torques(plant.read_torque_csv(csv_path), 1, T)
+        except AntislipInputError as exc:
+            raise bad("simulate.torque_csv", t.data["torque_csv"], str(exc)) from None
+    if not given:
+        torque = d.torque
+    duration = t.get("duration", lambda k, v: to_float(k, v, lo=0.0), d.duration)
+    if duration / T > MAX_STEPS:
+        raise bad("simulate.duration", duration, f"at most {MAX_STEPS} steps of plant.T")
+    start = t.get("start", lambda k, v: to_floats(k, v, 3), d.start)
+    return SimulateSpec(torque, steps, csv_path, duration, start)
+
+
+def _learn(t: Table, base: Path, T: float) -> LearnSpec:
+    d = LearnSpec()
+    if t.has("steps") and t.has("duration"):
+        raise AntislipInputError("learn.steps and learn.duration: give only one of them")
+    steps = t.get("steps", lambda k, v: to_int(k, v, 1, MAX_STEPS), None)
+    if steps is None:
+        duration = t.get("duration", lambda k, v: to_float(k, v, lo=0.0), None)
+        if duration is not None:
+            if duration / T > MAX_STEPS:
+                raise bad("learn.duration", duration, f"at most {MAX_STEPS} steps of plant.T")
+            steps = max(1, round(duration / T))
+        else:
+            steps = d.steps
+    decimation = t.get("decimation", lambda k, v: to_int(k, v, 1), d.decimation)
+    commands = t.get("commands", to_str, d.commands)
+    if commands != SIMULATION1_COMMANDS:
+        commands = path_in(base, "learn.commands", commands)
+        try:
+            read_command_csv(commands)
+        except AntislipInputError as exc:
+            raise bad("learn.commands", t.data["commands"], str(exc)) from None
+    return LearnSpec(steps, decimation, commands)
+
+
+_DHP_CONVS: dict[str, Callable[[str, Any], Any]] = {
+    **{n: number for n in field_names(DHPSettings)},
+    "copy_period": lambda k, v: to_int(k, v, 1),
+    "model": to_str,
+}
+
+
+def _weights_file(t: Table, base: Path, vehicle: VehicleParams, T: float) -> str | None:
+    """The table's ``weights`` path, checked now: readable, same vehicle, same T."""
+    weights: str | None = t.get("weights", lambda k, v: path_in(base, k, v), None)
+    if weights is not None:
+        try:
+            loaded = DHPController.load(weights, params=vehicle)
+        except AntislipInputError as exc:
+            raise bad(t.key("weights"), t.data["weights"], str(exc)) from None
+        if loaded.T != T:
+            raise bad(
+                t.key("weights"),
+                t.data["weights"],
+                f"learned with T = {loaded.T:g} s; this scenario samples at T = {T:g} s",
+            )
+    return weights
+
+
+def _controller(
+    top: Table, kind: str, base: Path, vehicle: VehicleParams, T: float
+) -> ControllerSpec:
+    t = top.sub("controller", CONTROLLER_KEYS[kind])
+    default_name = field_default(ControllerSpec, "name")
+    name = (
+        t.get("name", lambda k, v: to_str(k, v, CONTROLLER_NAMES[kind]), default_name)
+        if kind != "reproduce"
+        else default_name
+    )
+    dhp = record(t.sub("dhp", field_names(DHPSettings)), DHPSettings, DHPSettings(), _DHP_CONVS)
+    pi_names = [n for n in field_names(PIParams) if n != "T"]
+    pi = record(
+        t.sub("pi", pi_names),
+        PIParams,
+        dataclasses.replace(DESIGNED_PI, T=T),
+        all_numbers(PIParams),
+    )
+    fuzzy = record(
+        t.sub("fuzzy", field_names(FuzzyVelocityParams)),
+        FuzzyVelocityParams,
+        DESIGNED_FUZZY,
+        all_numbers(FuzzyVelocityParams),
+    )
+    weights = _weights_file(t, base, vehicle, T)
+    pre_default = DEFAULT_PRETRAIN_STEPS if weights is None else 0
+    pretrain = t.get("pretrain_steps", lambda k, v: to_int(k, v, 0, MAX_STEPS), pre_default)
+    if pretrain > 0 and weights is not None:
+        raise AntislipInputError("controller.pretrain_steps and controller.weights: give only one")
+    return ControllerSpec(name, weights, pretrain if kind == "track" else 0, dhp, pi, fuzzy)
+
+
+__all__ = ["load_scenario"]
