@@ -23,15 +23,11 @@ from antislip.control.baselines import (
 from antislip.control.path import PathParams, reference_series
 from antislip.experiments import baseline_design as bd
 from antislip.experiments.tracking import (
-    L_OMEGA,
-    L_T,
-    L_TL,
-    L_TR,
-    L_V,
     VC_FUZZY,
     VC_PI,
     TrackingConfig,
     VelocityControllerSpec,
+    path_deviation,
     track,
     velocity_response,
 )  # fmt: skip
@@ -55,11 +51,10 @@ def step_figure(specs: dict[str, VelocityControllerSpec]) -> Figure:
         cmd = bd.step_commands(channel)
         load = bd.load_disturbance(channel)
         for name, spec in specs.items():
-            log = velocity_response(spec, cmd, PlantConfig(), load)
-            y = log[:, L_V if channel == "v" else L_OMEGA]
-            axs[0, col].plot(log[:, L_T], y, label=name)
-            axs[1, col].plot(log[:, L_T], log[:, L_TL], label=f"{name} tau_l")
-            axs[1, col].plot(log[:, L_T], log[:, L_TR], "--", label=f"{name} tau_r")
+            run = velocity_response(spec, cmd, PlantConfig(), load)
+            axs[0, col].plot(run.time, run.series[channel], label=name)
+            axs[1, col].plot(run.time, run.tau_l, label=f"{name} tau_l")
+            axs[1, col].plot(run.time, run.tau_r, "--", label=f"{name} tau_r")
         size = bd.STEP_V if channel == "v" else bd.STEP_OMEGA
         for k in (1 - bd.SETTLE_BAND, 1 + bd.SETTLE_BAND):
             axs[0, col].axhline(k * size, color="0.7", lw=0.8)

@@ -194,8 +194,8 @@ class _PythonPI:
         return self.inner.step(v, omega, v_d, omega_d)
 
 
-def test_a_python_controller_runs_the_same_instants_and_says_it_is_slower() -> None:
-    with pytest.warns(antislip.SlowControllerWarning, match="outside the compiled loop"):
+def test_a_python_controller_runs_in_the_same_loop_and_says_it_is_slower() -> None:
+    with pytest.warns(antislip.SlowControllerWarning, match="calls back into Python"):
         slow = antislip.track(_PythonPI(), SHORT)
     fast = antislip.track("pi", SHORT)
     assert np.array_equal(slow.as_array(), fast.as_array())

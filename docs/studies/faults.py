@@ -34,6 +34,7 @@ from antislip.experiments.tracking import (
     TrackingConfig,
     controller_by_name,
     dhp_controller_spec,
+    path_deviation,
     track,
 )
 from antislip.io import write_text

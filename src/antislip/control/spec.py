@@ -7,8 +7,8 @@ tau_r)`` (:class:`VelocityController`): the adaptive critic
 :class:`~antislip.control.baselines.FuzzyVelocityController`) and any class a user writes.
 The built-in ones also run inside the compiled loop: :func:`as_spec` turns them into a
 :class:`VelocityControllerSpec` (dispatch code, packed parameters, initial state). A user's
-class has no spec and runs step by step from Python, between the same compiled halves of
-each instant (slower).
+class has no spec: the compiled loop calls back into Python for its step at every instant
+(slower).
 """
 
 from __future__ import annotations

@@ -42,32 +42,14 @@ from antislip.experiments.learning import SETTLE_FROM, SUCCESS_RMS, simulation1_
 from antislip.experiments.tracking import TrackingConfig
 from antislip.loops.faults import NO_FAULTS, Faults
 from antislip.loops.kernel import batch_kernel
-from antislip.loops.log import (
-    N_LOG,
-    N_SUMMARY,
-    S_MAX_DEV,
-    S_MAX_DIST,
-    S_MAX_TAU,
-    S_MAX_V,
-    S_MAX_W,
-    S_N_ERR,
-    S_SETTLED,
-    S_SSE_V,
-    S_SSE_V1000,
-    S_SSE_W,
-    S_SSE_W1000,
-    S_STATUS,
-    S_STEPS,
-    S_X_END,
-    S_Y_END,
-    SUMMARY_FIELDS,
-    log_series,
-)  # fmt: skip
+from antislip.loops.log import N_LOG, N_SUMMARY, SUMMARY_FIELDS, log_series
 from antislip.loops.step import STATUS_OK
 from antislip.model.plant import PlantConfig
 from antislip.result import RunResult, status_of
 
 TASKS = ("simulation1", "tracking")
+#: Summary field -> its entry in a run's summary vector.
+_S = {name: i for i, name in enumerate(SUMMARY_FIELDS)}
 
 #: Weights are sampled for the settling step every DECIMATION steps (run_learning's default).
 DECIMATION = 10
@@ -146,12 +128,12 @@ class BatchResult:
     @property
     def status(self) -> np.ndarray:
         """-1 (STATUS_OK) or the step after which the run diverged."""
-        return self.summary[:, S_STATUS].astype(np.int64)
+        return self.summary[:, _S["status"]].astype(np.int64)
 
     @property
     def steps_done(self) -> np.ndarray:
         """Steps logged (all steps, or up to and including the diverged one)."""
-        return self.summary[:, S_STEPS].astype(np.int64)
+        return self.summary[:, _S["steps"]].astype(np.int64)
 
     def _rms(self, sse: int, count: np.ndarray) -> np.ndarray:
         with np.errstate(invalid="ignore", divide="ignore"):
@@ -160,61 +142,65 @@ class BatchResult:
     @property
     def rms_v_error(self) -> np.ndarray:
         """RMS of v - v_d [m/s]: steps 3000.. (Simulation 1) or the whole run (tracking)."""
-        return self._rms(S_SSE_V, self.summary[:, S_N_ERR])
+        return self._rms(_S["sse_v"], self.summary[:, _S["n_err"]])
 
     @property
     def rms_omega_error(self) -> np.ndarray:
         """RMS of omega - omega_d [rad/s], over the steps of :attr:`rms_v_error`."""
-        return self._rms(S_SSE_W, self.summary[:, S_N_ERR])
+        return self._rms(_S["sse_omega"], self.summary[:, _S["n_err"]])
 
     @property
     def rms_v_error_first_1000(self) -> np.ndarray:
         """RMS of v - v_d over the first 1000 steps (Simulation 1; nan for tracking)."""
         sim1 = np.array([t == "simulation1" for t in self.tasks], dtype=bool)
-        n = np.where(sim1, np.minimum(self.summary[:, S_STEPS], 1000), 0)
-        return self._rms(S_SSE_V1000, n)
+        n = np.where(sim1, np.minimum(self.summary[:, _S["steps"]], 1000), 0)
+        return self._rms(_S["sse_v_1000"], n)
 
     @property
     def rms_omega_error_first_1000(self) -> np.ndarray:
         """RMS of omega - omega_d over the first 1000 steps (Simulation 1; nan for tracking)."""
         sim1 = np.array([t == "simulation1" for t in self.tasks], dtype=bool)
-        n = np.where(sim1, np.minimum(self.summary[:, S_STEPS], 1000), 0)
-        return self._rms(S_SSE_W1000, n)
+        n = np.where(sim1, np.minimum(self.summary[:, _S["steps"]], 1000), 0)
+        return self._rms(_S["sse_omega_1000"], n)
 
     @property
     def max_abs_v_error(self) -> np.ndarray:
         """Largest |v - v_d| over the steps of :attr:`rms_v_error` (nan if none)."""
-        return np.where(self.summary[:, S_N_ERR] > 0, self.summary[:, S_MAX_V], np.nan)
+        return np.where(
+            self.summary[:, _S["n_err"]] > 0, self.summary[:, _S["max_abs_v_error"]], np.nan
+        )
 
     @property
     def max_abs_omega_error(self) -> np.ndarray:
         """Largest |omega - omega_d| over the steps of :attr:`rms_v_error` (nan if none)."""
-        return np.where(self.summary[:, S_N_ERR] > 0, self.summary[:, S_MAX_W], np.nan)
+        return np.where(
+            self.summary[:, _S["n_err"]] > 0, self.summary[:, _S["max_abs_omega_error"]], np.nan
+        )
 
     @property
     def weights_settled_step(self) -> np.ndarray:
         """The weights' settling step as ``weights_settled_step`` (-1: not settled; nan: n/a)."""
-        return self.summary[:, S_SETTLED].copy()
+        return self.summary[:, _S["weights_settled_step"]].copy()
 
     @property
     def max_path_deviation(self) -> np.ndarray:
         """Largest distance [m] to the reference path (tracking; nan for Simulation 1)."""
-        return self.summary[:, S_MAX_DEV].copy()
+        return self.summary[:, _S["max_path_deviation"]].copy()
 
     @property
     def max_distance(self) -> np.ndarray:
         """Largest time-aligned distance [m] to the run's reference trajectory (nan: none)."""
-        return self.summary[:, S_MAX_DIST].copy()
+        return self.summary[:, _S["max_distance"]].copy()
 
     @property
     def final_position(self) -> np.ndarray:
         """(x, y) [m] of the last logged row."""
-        return self.summary[:, [S_X_END, S_Y_END]].copy()
+        return self.summary[:, [_S["x_end"], _S["y_end"]]].copy()
 
     @property
     def max_abs_torque(self) -> np.ndarray:
         """Largest |tau_l|, |tau_r| [N m] applied."""
-        return self.summary[:, S_MAX_TAU].copy()
+        return self.summary[:, _S["max_abs_torque"]].copy()
 
     @property
     def success(self) -> np.ndarray:
@@ -336,7 +322,7 @@ def _run_chunk(
         out,
     )  # fmt: skip
     kept = {
-        i: logs[j, : int(out[i, S_STEPS])].copy() for j, i in enumerate(logged)
+        i: logs[j, : int(out[i, _S["steps"]])].copy() for j, i in enumerate(logged)
     }  # trimmed to the steps done
     return out, kept
 

@@ -11,7 +11,7 @@ the plant received and rho at state k. A run whose state blows up stops there (s
 :class:`~antislip.control.spec.VelocityControllerSpec`, a
 :class:`~antislip.control.dhp_controller.DHPController` (learning on while it drives, from
 its current weights, which are left as they were), the baseline controller objects, or a
-user's class with ``reset()`` and ``step(v, omega, v_d, omega_d)`` (run from Python, with
+user's class with ``reset()`` and ``step(v, omega, v_d, omega_d)`` (called back from the loop, with
 a :class:`~antislip.loops.runner.SlowControllerWarning`).
 """
 

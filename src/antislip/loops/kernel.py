@@ -11,10 +11,12 @@ A run is a sequence of sampling instants (:func:`run_loop`). At each instant t_k
    (:func:`antislip.loops.step.apply_torques`), and the summary is updated;
 5. the run stops at the first step whose state (or DHP weight) has blown up.
 
-Steps 1-2 are :func:`instant_commands` and steps 4-5 :func:`instant_advance`, so a
-velocity controller written in Python (which cannot run inside the kernel) goes through
-the same two compiled halves with its own step in between
-(:func:`antislip.loops.runner.closed_loop`). :func:`batch_kernel` runs many rows of
+A velocity controller written in Python runs in this same loop: the dispatch calls it back
+(:data:`antislip.loops.step.VC_PYTHON`, :func:`antislip.loops.step.python_controller`).
+The loop body is written out in one function on purpose: each bundle is unpacked once,
+because reading a named tuple's arrays, or passing them to a helper, at every step costs
+reference-count round trips (measured: the helpers-per-half version ran the learning loop
+at 0.7x of this one). :func:`batch_kernel` runs many rows of
 packed runs over the cores with ``prange``, each through :func:`run_loop`, so a batch
 member and a single run are the same code by construction.
 
@@ -148,120 +150,13 @@ class Outputs(NamedTuple):
 
 
 @njit(cache=True)
-def start_summary(summary: np.ndarray, cmd: CommandArgs, out: Outputs) -> None:
+def start_summary(summary: np.ndarray, follow_path: bool, n_ref: int) -> None:
     """Reset a run's summary before its first step."""
     summary[:] = 0.0
     summary[S_STATUS] = STATUS_OK
     summary[S_SETTLED] = np.nan
-    summary[S_MAX_DIST] = np.nan if out.reference.shape[0] == 0 else 0.0
-    summary[S_MAX_DEV] = 0.0 if cmd.follow_path else np.nan
-
-
-@njit(cache=True)
-def instant_commands(
-    k: int, t: float, s: np.ndarray, plant: PlantArgs, cmd: CommandArgs, flt: FaultArgs,
-    out: Outputs,
-) -> tuple[float, float]:  # fmt: skip
-    """Steps 1-2 of an instant: the commands (v_d, omega_d) at t and row k of the log."""
-    if cmd.follow_path:
-        vd, wd, ex, ey = posture_command(
-            s[0], s[1], s[2], t, cmd.path, cmd.posture, cmd.posture_rule_base
-        )
-    else:
-        vd = cmd.commands[k, 0]
-        wd = cmd.commands[k, 1]
-        ex = 0.0
-        ey = 0.0
-    log = out.log
-    if log.shape[0] > 0:
-        pk = plant_params_at(t, flt.packed, plant.params, plant.params_lost)
-        rl, rr, _, _ = anti_slip_factors(s[0], s[1], s[2], s[3], s[4], pk, plant.field)
-        if cmd.follow_path:
-            xr, yr, _, _, _ = reference_at_time(t, cmd.path)
-        else:
-            xr, yr = 0.0, 0.0
-        log[k, C_T] = t
-        log[k, C_X] = s[0]
-        log[k, C_Y] = s[1]
-        log[k, C_THETA] = s[2]
-        log[k, C_V] = s[3]
-        log[k, C_OMEGA] = s[4]
-        log[k, C_VD] = vd
-        log[k, C_WD] = wd
-        log[k, C_TL] = 0.0
-        log[k, C_TR] = 0.0
-        log[k, C_RL] = rl
-        log[k, C_RR] = rr
-        log[k, C_XREF] = xr
-        log[k, C_YREF] = yr
-        log[k, C_EX] = ex
-        log[k, C_EY] = ey
-        log[k, C_U] = 0.0
-    return vd, wd
-
-
-@njit(cache=True)
-def measured(k: int, s: np.ndarray, flt: FaultArgs) -> tuple[float, float]:
-    """(v, omega) as the velocity controller measures them at step k (true + noise)."""
-    if flt.noise.shape[0] > 0:
-        return s[3] + flt.noise[k, 0], s[4] + flt.noise[k, 1]
-    return s[3] + 0.0, s[4] + 0.0
-
-
-@njit(cache=True)
-def instant_advance(
-    k: int, kk: int, t: float, s: np.ndarray, x: float, y: float, v: float, w: float,
-    vd: float, wd: float, tl_cmd: float, tr_cmd: float, utility: float, plant: PlantArgs,
-    code: int, cstate: np.ndarray, cmd: CommandArgs, flt: FaultArgs, out: Outputs,
-) -> bool:  # fmt: skip
-    """Steps 4-5 of an instant: actuate, advance the plant, log and sum up; True if diverged.
-
-    ``(x, y, v, w)`` is the state of row k (before the step); ``kk`` the absolute step.
-    """
-    if flt.disturbance.shape[0] > 0:
-        hv, hw = flt.disturbance[k, 0], flt.disturbance[k, 1]
-    else:
-        hv, hw = 0.0, 0.0
-    tl, tr = apply_torques(
-        s, t, tl_cmd, tr_cmd, flt.packed, plant.params, plant.params_lost, hv, hw,
-        plant.variant, plant.field, plant.T, plant.substeps,
-    )  # fmt: skip
-    sm = out.summary
-    ev = v - vd
-    ew = w - wd
-    if kk >= out.err_from:
-        sm[S_SSE_V] += ev * ev
-        sm[S_SSE_W] += ew * ew
-        sm[S_N_ERR] += 1.0
-        sm[S_MAX_V] = max(sm[S_MAX_V], abs(ev))
-        sm[S_MAX_W] = max(sm[S_MAX_W], abs(ew))
-    if kk < EARLY_STEPS:
-        sm[S_SSE_V1000] += ev * ev
-        sm[S_SSE_W1000] += ew * ew
-    if cmd.follow_path:
-        sm[S_MAX_DEV] = max(sm[S_MAX_DEV], distance_to_path(x, y, cmd.path))
-    if k < out.reference.shape[0]:
-        ref = out.reference
-        sm[S_MAX_DIST] = max(sm[S_MAX_DIST], math.hypot(x - ref[k, 0], y - ref[k, 1]))
-    sm[S_MAX_TAU] = max(sm[S_MAX_TAU], max(abs(tl), abs(tr)))
-    sm[S_X_END] = x
-    sm[S_Y_END] = y
-    sm[S_STEPS] = k + 1
-    if out.log.shape[0] > 0:
-        out.log[k, C_TL] = tl
-        out.log[k, C_TR] = tr
-        out.log[k, C_U] = utility
-    dec = out.decimation
-    wlog = out.weights
-    if wlog.shape[0] > 0 and kk % dec == 0:
-        k0 = kk - k
-        row = kk // dec - (k0 + dec - 1) // dec
-        if 0 <= row < wlog.shape[0]:
-            wlog[row, : 2 * N_WEIGHTS] = cstate[S_WA : S_WV + N_WEIGHTS]
-    if diverged(s, code, cstate):
-        sm[S_STATUS] = kk
-        return True
-    return False
+    summary[S_MAX_DIST] = np.nan if n_ref == 0 else 0.0
+    summary[S_MAX_DEV] = 0.0 if follow_path else np.nan
 
 
 @njit(cache=True)
@@ -289,10 +184,29 @@ def run_loop(
     Returns STATUS_OK or the absolute step at which the run diverged (the rows up to and
     including it are logged). The summary is reset first.
     """
-    start_summary(out.summary, cmd, out)
+    p, p_lost, field = plant.params, plant.params_lost, plant.field
+    variant, T, substeps = plant.variant, plant.T, plant.substeps
+    code, cparams, cstate, rb, learn = (
+        ctrl.code,
+        ctrl.params,
+        ctrl.state,
+        ctrl.rule_base,
+        ctrl.learn,
+    )
+    commands, follow, path = cmd.commands, cmd.follow_path, cmd.path
+    posture, prb = cmd.posture, cmd.posture_rule_base
+    faults, noise, dist = flt.packed, flt.noise, flt.disturbance
+    log, wlog, dec, sm, ref, err_from = (
+        out.log,
+        out.weights,
+        out.decimation,
+        out.summary,
+        out.reference,
+        out.err_from,
+    )
+    start_summary(sm, follow, ref.shape[0])
     diag = np.zeros(N_DIAG)
-    settle = out.settle and ctrl.code == VC_DHP
-    dec = out.decimation
+    settle = out.settle and code == VC_DHP
     # Settling of the action weights, on line: a ring of the last `rows + 1` samples; a
     # window is judged when its last sample arrives (as weights_settled_step on a log).
     rows = max(1, SETTLE_WINDOW // dec)
@@ -300,21 +214,87 @@ def run_loop(
     n_logged = 0
     last_bad = -1
     status = STATUS_OK
+    keep = log.shape[0] > 0
     for k in range(n):
         kk = k0 + k
-        t = kk * plant.T
+        t = kk * T
         x, y, v, w = s[0], s[1], s[3], s[4]
-        vd, wd = instant_commands(k, t, s, plant, cmd, flt, out)
-        vm, wm = measured(k, s, flt)
-        tl, tr = velocity_command(
-            ctrl.code, vm, wm, vd, wd, ctrl.state, ctrl.params, ctrl.rule_base, ctrl.learn, diag
-        )
-        stop = instant_advance(
-            k, kk, t, s, x, y, v, w, vd, wd, tl, tr, diag[0], plant, ctrl.code, ctrl.state,
-            cmd, flt, out,
-        )  # fmt: skip
+        # 1. the commands, from the given sequence or the posture controller on the path
+        if follow:
+            vd, wd, ex, ey = posture_command(x, y, s[2], t, path, posture, prb)
+        else:
+            vd = commands[k, 0]
+            wd = commands[k, 1]
+            ex = 0.0
+            ey = 0.0
+        # 2. row k of the log: state k, the commands, rho at the wheels, the reference
+        if keep:
+            pk = plant_params_at(t, faults, p, p_lost)
+            rl, rr, _, _ = anti_slip_factors(x, y, s[2], v, w, pk, field)
+            if follow:
+                xr, yr, _, _, _ = reference_at_time(t, path)
+            else:
+                xr, yr = 0.0, 0.0
+            log[k, C_T] = t
+            log[k, C_X] = x
+            log[k, C_Y] = y
+            log[k, C_THETA] = s[2]
+            log[k, C_V] = v
+            log[k, C_OMEGA] = w
+            log[k, C_VD] = vd
+            log[k, C_WD] = wd
+            log[k, C_RL] = rl
+            log[k, C_RR] = rr
+            log[k, C_XREF] = xr
+            log[k, C_YREF] = yr
+            log[k, C_EX] = ex
+            log[k, C_EY] = ey
+        # 3. the controller sees the measured velocities
+        if noise.shape[0] > 0:
+            vm, wm = v + noise[k, 0], w + noise[k, 1]
+        else:
+            vm, wm = v + 0.0, w + 0.0
+        tl, tr = velocity_command(code, vm, wm, vd, wd, cstate, cparams, rb, learn, diag)
+        # 4. actuate (faults) and advance the plant with the torques held
+        if dist.shape[0] > 0:
+            hv, hw = dist[k, 0], dist[k, 1]
+        else:
+            hv, hw = 0.0, 0.0
+        tl, tr = apply_torques(s, t, tl, tr, faults, p, p_lost, hv, hw, variant, field, T, substeps)
+        if keep:
+            log[k, C_TL] = tl
+            log[k, C_TR] = tr
+            log[k, C_U] = diag[0]  # U(t) of eq. (22) as the adaptive critic saw it
+        # the summary: errors of row k, path deviation, distance to the reference, torque
+        ev = v - vd
+        ew = w - wd
+        if kk >= err_from:
+            sm[S_SSE_V] += ev * ev
+            sm[S_SSE_W] += ew * ew
+            sm[S_N_ERR] += 1.0
+            sm[S_MAX_V] = max(sm[S_MAX_V], abs(ev))
+            sm[S_MAX_W] = max(sm[S_MAX_W], abs(ew))
+        if kk < EARLY_STEPS:
+            sm[S_SSE_V1000] += ev * ev
+            sm[S_SSE_W1000] += ew * ew
+        if follow:
+            sm[S_MAX_DEV] = max(sm[S_MAX_DEV], distance_to_path(x, y, path))
+        if k < ref.shape[0]:
+            sm[S_MAX_DIST] = max(sm[S_MAX_DIST], math.hypot(x - ref[k, 0], y - ref[k, 1]))
+        sm[S_MAX_TAU] = max(sm[S_MAX_TAU], max(abs(tl), abs(tr)))
+        sm[S_X_END] = x
+        sm[S_Y_END] = y
+        sm[S_STEPS] = k + 1
+        if wlog.shape[0] > 0 and kk % dec == 0:
+            row = kk // dec - (k0 + dec - 1) // dec
+            if 0 <= row < wlog.shape[0]:
+                wlog[row, : 2 * N_WEIGHTS] = cstate[S_WA : S_WV + N_WEIGHTS]
+        # 5. stop at the first step whose state (or DHP weight) has blown up
+        stop = diverged(s, code, cstate)
+        if stop:
+            sm[S_STATUS] = kk
         if settle and kk % dec == 0:
-            ring[n_logged % (rows + 1)] = ctrl.state[S_WA : S_WA + N_WEIGHTS]
+            ring[n_logged % (rows + 1)] = cstate[S_WA : S_WA + N_WEIGHTS]
             if n_logged >= rows and _window_range(ring, rows + 1) > SETTLE_TOL:
                 last_bad = n_logged - rows
             n_logged += 1
@@ -322,7 +302,6 @@ def run_loop(
             status = kk
             break
     if settle:
-        sm = out.summary
         if n_logged == 0:
             sm[S_SETTLED] = -1.0
         elif n_logged <= rows:  # shorter than one window: judged by its whole range
@@ -378,8 +357,5 @@ __all__ = [
     "Outputs",
     "PlantArgs",
     "batch_kernel",
-    "instant_advance",
-    "instant_commands",
-    "measured",
     "run_loop",
 ]

@@ -3,8 +3,8 @@
 :func:`closed_loop` is the one entry point for a single closed-loop run. A built-in
 controller (or its :class:`~antislip.control.spec.VelocityControllerSpec`) runs inside the
 compiled :func:`~antislip.loops.kernel.run_loop`; any other object with ``reset()`` and
-``step(v, omega, v_d, omega_d)`` runs from Python between the kernel's two compiled halves
-of each instant, with a :class:`SlowControllerWarning` saying so.
+``step(v, omega, v_d, omega_d)`` runs in the same compiled loop, which calls back into
+Python for its step at every instant, with a :class:`SlowControllerWarning` saying so.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from antislip.control.baselines import fuzzy_rule_base
 from antislip.control.networks import N_WEIGHTS
 from antislip.control.path import PathParams
 from antislip.control.posture import PostureParams, posture_rule_base
-from antislip.control.spec import VelocityController, as_spec
+from antislip.control.spec import as_spec
 from antislip.errors import AntislipInputError
 from antislip.loops.faults import NO_FAULTS, Faults
 from antislip.loops.kernel import (
@@ -28,20 +28,16 @@ from antislip.loops.kernel import (
     FaultArgs,
     Outputs,
     PlantArgs,
-    instant_advance,
-    instant_commands,
-    measured,
     run_loop,
-    start_summary,
 )
 from antislip.loops.log import N_LOG, N_SUMMARY
-from antislip.loops.step import STATUS_OK
+from antislip.loops.step import STATUS_OK, VC_PYTHON, python_controller
 from antislip.model.integrate import N_STATE
 from antislip.model.plant import PlantConfig
 
 
 class SlowControllerWarning(UserWarning):
-    """A velocity controller written in Python runs outside the compiled loop (slower)."""
+    """A velocity controller written in Python is called back from the compiled loop (slower)."""
 
 
 @dataclass(frozen=True)
@@ -174,19 +170,21 @@ def closed_loop(
         int(err_from),
         False,
     )
+    rb = fuzzy_rule_base().arrays
     if spec is not None:
         cstate = spec.state0.copy() if controller_state is None else controller_state
-        ctrl = ControllerArgs(spec.code, spec.params, cstate, fuzzy_rule_base().arrays, learn)
+        ctrl = ControllerArgs(spec.code, spec.params, cstate, rb, learn)
         status = run_loop(s, k0, n, plant_args, ctrl, cmd, flt, out)
     else:
-        assert isinstance(controller, VelocityController)  # as_spec checked it
         warnings.warn(
-            f"{type(controller).__name__} is a Python controller: it runs step by step "
-            "outside the compiled loop (about a thousand times slower than a built-in one)",
+            f"{type(controller).__name__} is a Python controller: the compiled loop calls "
+            "back into Python for it at every step (slower than a built-in controller)",
             SlowControllerWarning,
             stacklevel=2,
         )
-        status = _python_loop(controller, s, k0, n, plant_args, cmd, flt, out)
+        with python_controller(controller) as handle:
+            ctrl = ControllerArgs(VC_PYTHON, handle, np.zeros(0), rb, learn)
+            status = run_loop(s, k0, n, plant_args, ctrl, cmd, flt, out)
     done = n if status == STATUS_OK else status - k0 + 1
     wsteps = np.arange(first, last + 1) * dec if n_w else np.zeros(0, dtype=np.int64)
     keep = wsteps < k0 + done
@@ -199,35 +197,6 @@ def closed_loop(
         summary=out.summary,
         final_state=s,
     )
-
-
-def _python_loop(
-    controller: VelocityController,
-    s: np.ndarray,
-    k0: int,
-    n: int,
-    plant: PlantArgs,
-    cmd: CommandArgs,
-    flt: FaultArgs,
-    out: Outputs,
-) -> int:
-    """The instants of :func:`antislip.loops.kernel.run_loop` with a Python controller."""
-    start_summary(out.summary, cmd, out)
-    no_state = np.zeros(0)
-    for k in range(n):
-        kk = k0 + k
-        t = kk * plant.T
-        x, y, v, w = s[0], s[1], s[3], s[4]
-        vd, wd = instant_commands(k, t, s, plant, cmd, flt, out)
-        vm, wm = measured(k, s, flt)
-        tl, tr = controller.step(float(vm), float(wm), float(vd), float(wd))
-        tl = _validate.finite("controller torque tau_l", tl)
-        tr = _validate.finite("controller torque tau_r", tr)
-        if instant_advance(
-            k, kk, t, s, x, y, v, w, vd, wd, tl, tr, 0.0, plant, -1, no_state, cmd, flt, out
-        ):
-            return kk
-    return STATUS_OK
 
 
 __all__ = ["LoopOutput", "SlowControllerWarning", "closed_loop"]

@@ -16,11 +16,16 @@ with ``state`` a float64 array it may change in place (integrators, network weig
 
 from __future__ import annotations
 
+import itertools
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
 
 import numpy as np
-from numba import njit
+from numba import njit, objmode
 
+from antislip import _validate
 from antislip.control.baselines import fuzzy_velocity_control, pi_velocity_control
 from antislip.control.dhp import S_WA, S_WV, dhp_step
 from antislip.control.fuzzy import RuleBaseArrays
@@ -33,6 +38,13 @@ from antislip.names import Controller
 VC_DHP, VC_FUZZY, VC_PI = Controller.DHP.code, Controller.FUZZY.code, Controller.PI.code
 #: Controller name -> dispatch code (the names are :class:`antislip.names.Controller`'s).
 CONTROLLER_CODES: dict[str, int] = {c.value: c.code for c in Controller}
+
+#: A velocity controller written in Python, called back from the compiled loop (objmode).
+VC_PYTHON = 3
+
+#: The Python controllers of the runs in progress, by handle (see python_controller).
+_PYTHON_CONTROLLERS: dict[int, Any] = {}
+_HANDLES = itertools.count(1)
 
 #: A run is called diverged when a state or DHP weight is non-finite or |v|, |omega|
 #: exceed these (a 120 kg robot at 50 m/s has left any physical regime).
@@ -65,7 +77,39 @@ def velocity_command(
         return fuzzy_velocity_control(v, omega, v_d, omega_d, state, params, rb)
     if code == VC_PI:
         return pi_velocity_control(v, omega, v_d, omega_d, state, params)
+    if code == VC_PYTHON:
+        with objmode(tl="float64", tr="float64"):
+            tl, tr = python_controller_step(params, v, omega, v_d, omega_d)
+        return tl, tr
     raise ValueError("unknown velocity controller code")
+
+
+@contextmanager
+def python_controller(controller: Any) -> Iterator[np.ndarray]:
+    """Make ``controller`` callable from the compiled loop for the duration of a run.
+
+    Yields the controller parameters to give the loop with code :data:`VC_PYTHON` (its
+    handle). The loop stays the one compiled loop; at each instant it calls back into
+    Python for the controller's ``step`` (a fraction of a microsecond per call, plus what
+    the step itself costs), and the handle is dropped when the run ends.
+    """
+    handle = next(_HANDLES)
+    _PYTHON_CONTROLLERS[handle] = controller
+    try:
+        yield np.array([float(handle)])
+    finally:
+        del _PYTHON_CONTROLLERS[handle]
+
+
+def python_controller_step(
+    params: np.ndarray, v: float, omega: float, v_d: float, omega_d: float
+) -> tuple[float, float]:
+    """One step of the Python controller whose handle is ``params[0]``; torques checked finite."""
+    tl, tr = _PYTHON_CONTROLLERS[int(params[0])].step(v, omega, v_d, omega_d)
+    return (
+        _validate.finite("controller torque tau_l", tl),
+        _validate.finite("controller torque tau_r", tr),
+    )
 
 
 @njit(cache=True)
