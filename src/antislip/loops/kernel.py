@@ -4,7 +4,8 @@ A run is a sequence of sampling instants (:func:`run_loop`). At each instant t_k
 
 1. the commands (v_d, omega_d) come from a given sequence (Simulation 1, a design step,
    a user's CSV) or from the fuzzy posture controller following a path (Section 4);
-2. the row k of the log is written (state k, commands, rho at the wheels, reference);
+2. the row k of the log is written (state k, commands, reference; rho at the wheels as
+   the plant reads it in step 4);
 3. the velocity controller sees the measured (v + n_v, omega + n_omega) and commands
    torques (:func:`antislip.loops.step.velocity_command`);
 4. the torques pass the actuator faults, the plant advances by T with them held
@@ -79,10 +80,8 @@ from antislip.loops.step import (
     apply_torques,
     distance_to_path,
     diverged,
-    plant_params_at,
     velocity_command,
 )
-from antislip.model.integrate import anti_slip_factors
 
 #: The action weights' settling step (``experiments.learning.weights_settled_step``): the
 #: first step after which no weight moves more than SETTLE_TOL in any SETTLE_WINDOW steps.
@@ -227,10 +226,8 @@ def run_loop(
             wd = commands[k, 1]
             ex = 0.0
             ey = 0.0
-        # 2. row k of the log: state k, the commands, rho at the wheels, the reference
+        # 2. row k of the log: state k, the commands, the reference
         if keep:
-            pk = plant_params_at(t, faults, p, p_lost)
-            rl, rr, _, _ = anti_slip_factors(x, y, s[2], v, w, pk, field)
             if follow:
                 xr, yr, _, _, _ = reference_at_time(t, path)
             else:
@@ -243,8 +240,6 @@ def run_loop(
             log[k, C_OMEGA] = w
             log[k, C_VD] = vd
             log[k, C_WD] = wd
-            log[k, C_RL] = rl
-            log[k, C_RR] = rr
             log[k, C_XREF] = xr
             log[k, C_YREF] = yr
             log[k, C_EX] = ex
@@ -260,10 +255,14 @@ def run_loop(
             hv, hw = dist[k, 0], dist[k, 1]
         else:
             hv, hw = 0.0, 0.0
-        tl, tr = apply_torques(s, t, tl, tr, faults, p, p_lost, hv, hw, variant, field, T, substeps)
+        tl, tr, rl, rr = apply_torques(
+            s, t, tl, tr, faults, p, p_lost, hv, hw, variant, field, T, substeps
+        )
         if keep:
             log[k, C_TL] = tl
             log[k, C_TR] = tr
+            log[k, C_RL] = rl  # rho at the wheels at state k, as the plant read it
+            log[k, C_RR] = rr
             log[k, C_U] = diag[0]  # U(t) of eq. (22) as the adaptive critic saw it
         # the summary: errors of row k, path deviation, distance to the reference, torque
         ev = v - vd

@@ -117,18 +117,19 @@ def apply_torques(
     s: np.ndarray, t: float, tl_cmd: float, tr_cmd: float, faults: np.ndarray, p: np.ndarray,
     p_lost: np.ndarray, h_v: float, h_omega: float, variant: int, field: FieldArrays, T: float,
     substeps: int,
-) -> tuple[float, float]:  # fmt: skip
+) -> tuple[float, float, float, float]:  # fmt: skip
     """Actuate commanded torques and advance the plant ``s`` by T with them held.
 
     The torques pass the actuator faults (:func:`antislip.loops.faults.actuate`); the plant
     runs with ``p_lost`` (one grip cap lowered) from the fault's grip-loss time on, with
-    ``p`` before. Returns the torques the plant received (held over [t, t + T)).
+    ``p`` before. Returns the torques the plant received (held over [t, t + T)) and the
+    anti-slip factors (rho_l, rho_r) at the wheels at t.
     """
     tl, tr = actuate(tl_cmd, tr_cmd, faults)
-    plant_step(
+    rl, rr = plant_step(
         s, tl, tr, h_v, h_omega, plant_params_at(t, faults, p, p_lost), variant, field, T, substeps
     )
-    return tl, tr
+    return tl, tr, rl, rr
 
 
 @njit(cache=True)

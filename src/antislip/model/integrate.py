@@ -61,6 +61,21 @@ def anti_slip_factors(
 
 
 @njit(cache=True)
+def _derivative_and_factors(
+    x: float, y: float, theta: float, v: float, omega: float, tau_l: float, tau_r: float,
+    h_v: float, h_omega: float, p: ParamsLike, variant: int, field: FieldArrays,
+) -> tuple[float, float, float, float, float, float, float]:  # fmt: skip
+    """ds/dt (as :func:`state_derivative`) and the (rho_l, rho_r) it was computed with."""
+    c = np.cos(theta)
+    s = np.sin(theta)
+    rl, rr, dil, dir_ = _factors(x, y, c, s, v, omega, p, field)
+    dv, dw = reduced_accelerations(
+        v, omega, tau_l, tau_r, rl, rr, dil, dir_, h_v, h_omega, p, variant
+    )
+    return v * c, v * s, omega, dv, dw, rl, rr
+
+
+@njit(cache=True)
 def state_derivative(
     x: float,
     y: float,
@@ -80,13 +95,10 @@ def state_derivative(
     ``p`` is the packed parameter array or the same values as a tuple (the integrator
     passes a tuple: scalars travel without reference counting).
     """
-    c = np.cos(theta)
-    s = np.sin(theta)
-    rl, rr, dil, dir_ = _factors(x, y, c, s, v, omega, p, field)
-    dv, dw = reduced_accelerations(
-        v, omega, tau_l, tau_r, rl, rr, dil, dir_, h_v, h_omega, p, variant
+    d = _derivative_and_factors(
+        x, y, theta, v, omega, tau_l, tau_r, h_v, h_omega, p, variant, field
     )
-    return v * c, v * s, omega, dv, dw
+    return d[0], d[1], d[2], d[3], d[4]
 
 
 @njit(cache=True)
@@ -101,15 +113,22 @@ def plant_step(
     field: FieldArrays,
     T: float,
     substeps: int,
-) -> None:
-    """Advance ``s`` in place by one sampling interval ``T`` with torques held (RK4 sub-steps)."""
+) -> tuple[float, float]:
+    """Advance ``s`` in place by one sampling interval ``T`` with torques held (RK4 sub-steps).
+
+    Returns (rho_l, rho_r) at the start of the interval, as the first RK stage read them
+    (the loop logs them without evaluating the field again).
+    """
     h = T / substeps
     # The parameters as a tuple of scalars: array arguments cost a reference-count round
     # trip on every call of the (many, small) functions below.
     pt = (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9])
     x, y, th, v, w = s[0], s[1], s[2], s[3], s[4]
-    for _ in range(substeps):
-        k1 = state_derivative(x, y, th, v, w, tau_l, tau_r, h_v, h_omega, pt, variant, field)
+    rho_l = rho_r = 1.0
+    for i in range(substeps):
+        k1 = _derivative_and_factors(x, y, th, v, w, tau_l, tau_r, h_v, h_omega, pt, variant, field)
+        if i == 0:
+            rho_l, rho_r = k1[5], k1[6]
         k2 = state_derivative(
             x + 0.5 * h * k1[0], y + 0.5 * h * k1[1], th + 0.5 * h * k1[2], v + 0.5 * h * k1[3],
             w + 0.5 * h * k1[4], tau_l, tau_r, h_v, h_omega, pt, variant, field,
@@ -128,6 +147,7 @@ def plant_step(
         v += h / 6.0 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3])
         w += h / 6.0 * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4])
     s[0], s[1], s[2], s[3], s[4] = x, y, th, v, w
+    return rho_l, rho_r
 
 
 @njit(cache=True)
