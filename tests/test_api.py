@@ -80,7 +80,44 @@ def test_a_run_saves_and_loads_without_pickle(tmp_path: Path) -> None:
         assert np.array_equal(back.series[k], run.series[k])
     assert np.array_equal(back.final_state, run.final_state)
     assert back.metrics == run.metrics
-    assert back.settings["path"] == run.settings["path"]
+    assert back.settings == run.settings  # the road's infinite bounds included
+
+
+def test_a_batch_member_with_nan_metrics_round_trips(tmp_path: Path) -> None:
+    res = run_batch([BatchRun(pi_controller(), SHORT.plant, "tracking", 120, True)])
+    member = res.run(0)
+    assert np.isnan(member.metrics["max_distance"])  # no reference trajectory given
+    back = RunResult.load(member.save(tmp_path / "m.npz"))
+    assert np.isnan(back.metrics["max_distance"]) and back.metrics.keys() == member.metrics.keys()
+
+
+def test_a_record_refuses_what_it_cannot_be(tmp_path: Path) -> None:
+    t = np.zeros(3)
+    bad = [
+        (dict(series={"time": np.float64(0.0)}), "must be 1-D"),
+        (dict(series={"time": t, "v": np.zeros(2)}), "one length"),
+        (dict(series={"time": t, "__run__": t}), "not allowed"),
+        (dict(series={"time": t}, status="diverged", diverged_at="abc"), "step number"),
+        (dict(series={"time": t}, settings=[1]), "mapping"),
+        (dict(series={"time": t}, status="lost"), "allowed: ok, diverged"),
+    ]
+    for kwargs, msg in bad:
+        with pytest.raises(antislip.AntislipInputError, match=msg):
+            RunResult("open_loop", **kwargs)  # type: ignore[arg-type]
+    # a hostile file gets one line, not an IndexError
+    ok = _open_loop().save(tmp_path / "ok.npz")
+    with np.load(ok, allow_pickle=False) as data:
+        arrays = {k: data[k] for k in data.files}
+    arrays["time"] = np.float64(1.0)
+    np.savez(tmp_path / "hostile.npz", **arrays)
+    with pytest.raises(antislip.AntislipInputError, match="hostile.npz"):
+        RunResult.load(tmp_path / "hostile.npz")
+    empty = RunResult(
+        "open_loop", {"time": np.zeros(0), "rho_l": np.zeros(0), "rho_r": np.zeros(0)}
+    )
+    assert empty.segments() == []
+    with pytest.raises(antislip.AntislipInputError, match="no series besides time"):
+        RunResult("open_loop", {"time": t}).plot()
 
 
 def test_loading_anything_else_is_one_clear_error(tmp_path: Path) -> None:
@@ -199,6 +236,11 @@ def test_a_python_controller_runs_in_the_same_loop_and_says_it_is_slower() -> No
         slow = antislip.track(_PythonPI(), SHORT)
     fast = antislip.track("pi", SHORT)
     assert np.array_equal(slow.as_array(), fast.as_array())
+    user = _PythonPI()
+    with pytest.warns(antislip.SlowControllerWarning):
+        first = antislip.track(user, SHORT)
+        again = antislip.track(user, SHORT)  # a run starts from reset(), not where the last ended
+    assert user.resets == 2 and np.array_equal(first.as_array(), again.as_array())
     assert slow.metrics["controller"] == "_PythonPI"
     cmd = simulation1_commands(300)
     with warnings.catch_warnings():
@@ -221,6 +263,14 @@ def test_a_controller_that_breaks_the_protocol_is_refused() -> None:
     with pytest.warns(antislip.SlowControllerWarning):
         with pytest.raises(antislip.AntislipInputError, match="tau_l = nan is not finite"):
             antislip.track(NaNTorque(), SHORT)
+
+    class OneTorque(_PythonPI):
+        def step(self, v: float, omega: float, v_d: float, omega_d: float) -> float:  # type: ignore[override]
+            return 1.0
+
+    with pytest.warns(antislip.SlowControllerWarning):
+        with pytest.raises(antislip.AntislipInputError, match=r"must return \(tau_l, tau_r\)"):
+            antislip.track(OneTorque(), SHORT)
 
 
 def test_reset_returns_every_controller_to_its_start() -> None:

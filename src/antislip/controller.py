@@ -1,17 +1,92 @@
 """Compatibility path: ``antislip.controller`` is now :mod:`antislip.control.dhp_controller`.
 
-Scripts written against the flat layout keep working; new code imports from
+Scripts written against the flat layout keep working: every name this module had is here,
+except those the layout redesign retired (:data:`RETIRED`), which raise an
+``AttributeError`` saying what replaced them. New code imports from
 :mod:`antislip.control.dhp_controller` (or the top-level names of :mod:`antislip`).
 """
 
 from antislip.control.dhp_controller import (
+    C_ALPHA,
+    C_COV_MAX,
+    C_ETA,
+    C_FORGET,
+    C_GAMMA,
+    C_MODEL,
+    C_PERIOD,
+    C_SIGMA_V,
+    C_SIGMA_W,
+    C_TAU_MAX,
+    MODEL_FIXED,
+    MODEL_RLS,
+    MODELS,
+    N_CONFIG,
+    N_HIDDEN,
+    N_IN,
+    N_OUT,
+    N_STATE,
+    N_THETA,
+    N_WEIGHTS,
+    NETWORK_SHAPES,
+    S_COV,
+    S_K,
+    S_THETA,
+    S_WA,
+    S_WC,
+    S_WV,
+    WEIGHTS_FORMAT,
+    WEIGHTS_VERSION,
     DHPController,
     DHPSettings,
     initial_state,
 )
 
+#: Names of the flat layout that the redesign retired (index constants of the old logs,
+#: the four loops that became one kernel); see ``docs/api/compat.md``.
+RETIRED: frozenset[str] = frozenset({})
+
+
+def __getattr__(name: str) -> object:
+    if name in RETIRED:
+        raise AttributeError(
+            f"antislip.controller.{name} was retired in the layout redesign: logs are read by "
+            "series name (RunResult.series), and every closed loop runs in "
+            "antislip.loops.kernel.run_loop"
+        )
+    raise AttributeError(f"module 'antislip.controller' has no attribute {name!r}")
+
+
 __all__ = [
+    "C_ALPHA",
+    "C_COV_MAX",
+    "C_ETA",
+    "C_FORGET",
+    "C_GAMMA",
+    "C_MODEL",
+    "C_PERIOD",
+    "C_SIGMA_V",
+    "C_SIGMA_W",
+    "C_TAU_MAX",
     "DHPController",
     "DHPSettings",
+    "MODELS",
+    "MODEL_FIXED",
+    "MODEL_RLS",
+    "NETWORK_SHAPES",
+    "N_CONFIG",
+    "N_HIDDEN",
+    "N_IN",
+    "N_OUT",
+    "N_STATE",
+    "N_THETA",
+    "N_WEIGHTS",
+    "S_COV",
+    "S_K",
+    "S_THETA",
+    "S_WA",
+    "S_WC",
+    "S_WV",
+    "WEIGHTS_FORMAT",
+    "WEIGHTS_VERSION",
     "initial_state",
 ]

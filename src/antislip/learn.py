@@ -1,23 +1,78 @@
 """Compatibility path: ``antislip.learn`` is now :mod:`antislip.experiments.learning`.
 
-Scripts written against the flat layout keep working; new code imports from
+Scripts written against the flat layout keep working: every name this module had is here,
+except those the layout redesign retired (:data:`RETIRED`), which raise an
+``AttributeError`` saying what replaced them. New code imports from
 :mod:`antislip.experiments.learning` (or the top-level names of :mod:`antislip`).
 """
 
 from antislip.experiments.learning import (
+    N_WEIGHTS,
+    SETTLE_FROM,
+    SETTLE_TOL,
+    SETTLE_WINDOW,
+    SUCCESS_RMS,
+    LearningRun,
     learning_metrics,
     run_learning,
-    run_status,
     simulation1,
     simulation1_commands,
     weights_settled_step,
     write_learning_files,
 )
+from antislip.loops.kernel import (
+    N_DIAG,
+)
+from antislip.loops.step import (
+    S_WA,
+    S_WV,
+    STATUS_OK,
+    VC_DHP,
+)
+
+#: Names of the flat layout that the redesign retired (index constants of the old logs,
+#: the four loops that became one kernel); see ``docs/api/compat.md``.
+RETIRED: frozenset[str] = frozenset(
+    {
+        "LOG_NAMES",
+        "L_T",
+        "L_TL",
+        "L_TR",
+        "L_U",
+        "L_V",
+        "L_VD",
+        "L_W",
+        "L_WD",
+        "N_LOG",
+        "velocity_learning_loop",
+    }
+)
+
+
+def __getattr__(name: str) -> object:
+    if name in RETIRED:
+        raise AttributeError(
+            f"antislip.learn.{name} was retired in the layout redesign: logs are read by "
+            "series name (RunResult.series), and every closed loop runs in "
+            "antislip.loops.kernel.run_loop"
+        )
+    raise AttributeError(f"module 'antislip.learn' has no attribute {name!r}")
+
 
 __all__ = [
+    "LearningRun",
+    "N_DIAG",
+    "N_WEIGHTS",
+    "SETTLE_FROM",
+    "SETTLE_TOL",
+    "SETTLE_WINDOW",
+    "STATUS_OK",
+    "SUCCESS_RMS",
+    "S_WA",
+    "S_WV",
+    "VC_DHP",
     "learning_metrics",
     "run_learning",
-    "run_status",
     "simulation1",
     "simulation1_commands",
     "weights_settled_step",

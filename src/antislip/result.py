@@ -79,14 +79,31 @@ class RunResult:
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
             raise AntislipInputError(f"kind = {self.kind!r}; allowed: {', '.join(KINDS)}")
+        for what in ("series", "settings", "metrics", "extras"):
+            if not isinstance(getattr(self, what), Mapping):
+                raise AntislipInputError(f"a run's {what} must be a mapping by name")
         if "time" not in self.series:
             raise AntislipInputError("a run's series need a 'time' entry")
-        n = {np.shape(v)[0] for v in self.series.values()}
-        if len(n) != 1:
-            raise AntislipInputError(f"a run's series must have one length; got {sorted(n)}")
-        object.__setattr__(self, "status", Status(self.status))
+        for name in [*self.series, *self.extras]:
+            if not isinstance(name, str) or name.startswith((_META, _EXTRA)):
+                raise AntislipInputError(f"{name!r} is not allowed as a series or extra name")
+        shapes = {k: np.shape(v) for k, v in self.series.items()}
+        if any(len(sh) != 1 for sh in shapes.values()):
+            raise AntislipInputError(f"a run's series must be 1-D; got shapes {shapes}")
+        if len({sh[0] for sh in shapes.values()}) != 1:
+            raise AntislipInputError(f"a run's series must have one length; got {shapes}")
+        # settings and metrics as plain JSON values, so that save/load gives them back equal
+        object.__setattr__(self, "settings", _plain(self.settings))
+        object.__setattr__(self, "metrics", _plain(self.metrics))
+        try:
+            object.__setattr__(self, "status", Status(self.status))
+        except ValueError:
+            raise AntislipInputError(f"status = {self.status!r}; allowed: ok, diverged") from None
         if (self.status == Status.DIVERGED) != (self.diverged_at is not None):
             raise AntislipInputError("diverged_at is the step of a diverged run, and only that")
+        at = self.diverged_at
+        if at is not None and (isinstance(at, bool) or not isinstance(at, int) or at < 0):
+            raise AntislipInputError(f"diverged_at = {at!r} must be a step number >= 0")
 
     def __getattr__(self, name: str) -> np.ndarray:
         # Series and extras by name: result.x, result.action_weights, ...
@@ -115,7 +132,7 @@ class RunResult:
     @property
     def status_text(self) -> str:
         """``"ok"`` or ``"diverged at step k"``."""
-        return "ok" if self.status == Status.OK else f"diverged at step {self.diverged_at}"
+        return status_text_of(-1 if self.diverged_at is None else self.diverged_at)
 
     @property
     def ok(self) -> bool:
@@ -144,6 +161,8 @@ class RunResult:
         """
         rho = np.stack([self.rho_l, self.rho_r], axis=1)
         t = self.time
+        if t.size == 0:
+            return []
         dt = t[1] - t[0] if t.size > 1 else 0.0
         cuts = np.flatnonzero(np.any(np.diff(rho, axis=0) != 0.0, axis=1)) + 1
         starts = np.concatenate([[0], cuts])
@@ -200,6 +219,8 @@ class RunResult:
         chosen = list(names) if names is not None else [
             n for n in ("v", "v_d", "omega", "omega_d") if n in self.series
         ] or [n for n in self.names if n != "time"][:4]  # fmt: skip
+        if not chosen:
+            raise AntislipInputError("this run has no series besides time to plot")
         for n in chosen:
             if n not in self.series:
                 raise AntislipInputError(f"no series {n!r}; this run has {', '.join(self.names)}")
@@ -234,7 +255,10 @@ class RunResult:
         }
         arrays: dict[str, Any] = {k: np.asarray(v) for k, v in self.series.items()}
         arrays.update({_EXTRA + k: np.asarray(v) for k, v in self.extras.items()})
-        arrays[_META] = np.array(json.dumps(_jsonable(meta), sort_keys=True, allow_nan=False))
+        # The meta travels as JSON text inside the npz; non-finite floats (a road's infinite
+        # zone bounds, NaN metrics) are written as JSON's Infinity/NaN so they load back
+        # exactly.
+        arrays[_META] = np.array(json.dumps(_plain(meta), sort_keys=True))
         return write_npz(path, arrays)
 
     @classmethod
@@ -261,23 +285,29 @@ class RunResult:
                 metrics=meta["metrics"],
                 extras=extras,
             )
-        except (KeyError, TypeError, ValueError, json.JSONDecodeError) as exc:
-            if isinstance(exc, AntislipInputError):
-                raise
+        except AntislipInputError as exc:
+            msg = str(exc)
+            raise AntislipInputError(
+                msg if msg.startswith(str(path)) else f"{path}: {msg}"
+            ) from None
+        except (KeyError, IndexError, TypeError, ValueError, json.JSONDecodeError) as exc:
             raise AntislipInputError(f"{path}: unreadable run file ({exc})") from None
 
 
-def _jsonable(obj: Any) -> Any:
-    """``obj`` with non-finite floats (infinite zone bounds) spelled as strings, for JSON."""
+def _plain(obj: Any) -> Any:
+    """``obj`` with mappings as dicts, tuples as lists and numpy scalars as Python ones."""
     if isinstance(obj, Mapping):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
+        return {str(k): _plain(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
-        return [_jsonable(v) for v in obj]
+        return [_plain(v) for v in obj]
     if isinstance(obj, np.generic):
-        return _jsonable(obj.item())
-    if isinstance(obj, float) and not np.isfinite(obj):
-        return repr(obj)
+        return obj.item()
     return obj
+
+
+def status_text_of(code: int) -> str:
+    """The status text of a kernel status code: ``"ok"`` (-1) or ``"diverged at step k"``."""
+    return "ok" if code < 0 else f"diverged at step {code}"
 
 
 def status_of(code: int) -> tuple[Status, int | None]:
@@ -285,4 +315,4 @@ def status_of(code: int) -> tuple[Status, int | None]:
     return (Status.OK, None) if code < 0 else (Status.DIVERGED, int(code))
 
 
-__all__ = ["KINDS", "RunResult", "status_of"]
+__all__ = ["KINDS", "RunResult", "status_of", "status_text_of"]

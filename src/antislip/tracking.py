@@ -1,9 +1,14 @@
 """Compatibility path: ``antislip.tracking`` is now :mod:`antislip.experiments.tracking`.
 
-Scripts written against the flat layout keep working; new code imports from
+Scripts written against the flat layout keep working: every name this module had is here,
+except those the layout redesign retired (:data:`RETIRED`), which raise an
+``AttributeError`` saying what replaced them. New code imports from
 :mod:`antislip.experiments.tracking` (or the top-level names of :mod:`antislip`).
 """
 
+from antislip.control.dhp import (
+    N_STATE,
+)
 from antislip.experiments.tracking import (
     CONTROLLER_CODES,
     LOG_COLUMNS,
@@ -23,11 +28,52 @@ from antislip.experiments.tracking import (
     track,
     velocity_response,
 )
+from antislip.loops.step import (
+    STATUS_OK,
+)
+
+#: Names of the flat layout that the redesign retired (index constants of the old logs,
+#: the four loops that became one kernel); see ``docs/api/compat.md``.
+RETIRED: frozenset[str] = frozenset(
+    {
+        "L_EX",
+        "L_EY",
+        "L_OMEGA",
+        "L_RL",
+        "L_RR",
+        "L_T",
+        "L_THETA",
+        "L_TL",
+        "L_TR",
+        "L_V",
+        "L_VD",
+        "L_WD",
+        "L_X",
+        "L_XREF",
+        "L_Y",
+        "L_YREF",
+        "run_tracking",
+        "run_velocity_loop",
+    }
+)
+
+
+def __getattr__(name: str) -> object:
+    if name in RETIRED:
+        raise AttributeError(
+            f"antislip.tracking.{name} was retired in the layout redesign: logs are read by "
+            "series name (RunResult.series), and every closed loop runs in "
+            "antislip.loops.kernel.run_loop"
+        )
+    raise AttributeError(f"module 'antislip.tracking' has no attribute {name!r}")
+
 
 __all__ = [
     "CONTROLLER_CODES",
     "LOG_COLUMNS",
     "N_LOG",
+    "N_STATE",
+    "STATUS_OK",
     "TrackingConfig",
     "TrackingResult",
     "VC_DHP",

@@ -7,7 +7,9 @@ folder and copies its ``.npz``, ``.json`` and ``.csv`` files into ``tests/golden
 JSON value exactly (wall-clock fields excepted).
 
 Regenerate only when a change of results is intended, and say so in the commit: the set
-was first written from main at commit 74874dc, before the layout redesign.
+was first written from main at commit 74874dc, before the layout redesign (the
+``learn_diverged`` case, a run that diverges at step 142 and exits 3, was added later
+from the same commit's code).
 """
 
 from __future__ import annotations
@@ -117,6 +119,11 @@ def cases() -> dict[str, tuple[list[str], dict[str, str]]]:
         ),
         "learn": (
             ["learn", "--seed", "3", "--steps", "4000", "--out", "{out}"],
+            {},
+        ),
+        "learn_diverged": (
+            ["learn", "--seed", "1", "--steps", "2000", "--alpha", "50", "--eta", "5",
+             "--out", "{out}"],
             {},
         ),
         "learn_faults": (["run", "{dir}/learn.toml", "--set", "output.folder={out}"],

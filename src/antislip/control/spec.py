@@ -125,8 +125,9 @@ def as_spec(controller: object) -> VelocityControllerSpec | None:
     """The compiled-loop spec of a controller, or None for a user's Python controller.
 
     Takes a :class:`VelocityControllerSpec`, a name (``"fuzzy"``, ``"pi"``), a
-    :class:`DHPController` (from its current weights), a :class:`PIController` or a
-    :class:`FuzzyVelocityController` (from its parameters and current state). Raises
+    :class:`DHPController` (from its current weights: a run goes on from what it learned),
+    a :class:`PIController` or a :class:`FuzzyVelocityController` (from its parameters and
+    its reset state, as every run starts a controller from ``reset()``). Raises
     :class:`~antislip.errors.AntislipInputError` for anything that is neither one of those
     nor a :class:`VelocityController`.
     """
@@ -138,11 +139,11 @@ def as_spec(controller: object) -> VelocityControllerSpec | None:
         return dhp_controller_spec(controller)
     if isinstance(controller, PIController):
         return VelocityControllerSpec(
-            "pi", Controller.PI.code, controller.params.packed(), controller.state.copy()
+            "pi", Controller.PI.code, controller.params.packed(), pi_initial_state()
         )
     if isinstance(controller, FuzzyVelocityController):
         return VelocityControllerSpec(
-            "fuzzy", Controller.FUZZY.code, controller.params.packed(), controller.state.copy()
+            "fuzzy", Controller.FUZZY.code, controller.params.packed(), fuzzy_initial_state()
         )
     if isinstance(controller, VelocityController):
         return None

@@ -25,7 +25,7 @@ from antislip.loops.kernel import SETTLE_TOL, SETTLE_WINDOW
 from antislip.loops.log import log_series
 from antislip.loops.runner import closed_loop
 from antislip.model.plant import PlantConfig
-from antislip.result import RunResult, status_of
+from antislip.result import RunResult, status_of, status_text_of
 
 #: The series a learning run's ``run.npz`` holds (the file format of ``antislip learn``).
 LEARNING_SERIES = ("time", "v", "omega", "v_d", "omega_d", "tau_l", "tau_r", "utility")
@@ -189,7 +189,7 @@ def run_learning(
     series = log_series(out.log)
     action = out.weights[:, :N_WEIGHTS]
     metrics = learning_metrics(
-        series, run_status(out.status), controller.seed, out.weight_steps, action
+        series, status_text_of(out.status), controller.seed, out.weight_steps, action
     )
     return RunResult(
         kind="learning",
@@ -217,11 +217,6 @@ def run_learning(
             "final_plant_state": out.final_state,
         },
     )
-
-
-def run_status(code: int) -> str:
-    """The status text of a kernel status code: "ok" or "diverged at step k"."""
-    return "ok" if code < 0 else f"diverged at step {code}"
 
 
 def simulation1(

@@ -28,10 +28,11 @@ N_LOG = len(LOG_COLUMNS)
     C_TL, C_TR, C_RL, C_RR, C_XREF, C_YREF, C_EX, C_EY, C_U,
 ) = range(N_LOG)  # fmt: skip
 
-#: Per-run figures the kernel accumulates (errors from step ``err_from`` on; the first
-#: 1000 steps; the action weights' settling step, -1 not settled, nan not computed; the
-#: largest path deviation, nan without a path; the largest time-aligned distance to a
-#: reference trajectory, nan without one; the last position; the largest torque).
+#: Per-run figures the kernel accumulates: errors from step ``err_from`` on; errors over
+#: the first 1000 steps (summed for every run, reported as RMS for Simulation-1 runs only);
+#: the action weights' settling step (-1 not settled, nan not computed); the largest path
+#: deviation (nan without a path); the largest time-aligned distance to a reference
+#: trajectory (nan without one); the last position; the largest torque.
 SUMMARY_FIELDS: tuple[str, ...] = (
     "status", "steps", "sse_v", "sse_omega", "n_err", "sse_v_1000", "sse_omega_1000",
     "max_abs_v_error", "max_abs_omega_error", "weights_settled_step", "max_path_deviation",

@@ -59,12 +59,14 @@ class LoopOutput:
     final_state: np.ndarray
 
 
-def _rows_or_none(a: np.ndarray | None, n: int, name: str) -> np.ndarray:
+def _rows_or_none(a: np.ndarray | None, n: int | None, name: str) -> np.ndarray:
+    """``a`` as an (n, 2) float array (any number of rows if ``n`` is None); none: 0 rows."""
     if a is None:
         return np.zeros((0, 2))
     arr = _validate.finite_array(name, a, (2,))
-    if arr.shape != (n, 2):
-        raise AntislipInputError(f"{name} has shape {arr.shape}; expected ({n}, 2)")
+    if arr.ndim != 2 or (n is not None and arr.shape[0] != n):
+        rows = "m" if n is None else str(n)
+        raise AntislipInputError(f"{name} has shape {arr.shape}; expected ({rows}, 2)")
     return arr
 
 
@@ -166,7 +168,7 @@ def closed_loop(
         np.full((n_w, 2 * N_WEIGHTS), np.nan),
         dec,
         np.zeros(N_SUMMARY),
-        np.zeros((0, 2)) if reference is None else _validate.finite_array("reference", reference),
+        np.zeros((0, 2)) if reference is None else _rows_or_none(reference, None, "reference"),
         int(err_from),
         False,
     )
@@ -182,6 +184,7 @@ def closed_loop(
             SlowControllerWarning,
             stacklevel=2,
         )
+        controller.reset()  # type: ignore[attr-defined]  # as_spec checked the protocol
         with python_controller(controller) as handle:
             ctrl = ControllerArgs(VC_PYTHON, handle, np.zeros(0), rb, learn)
             status = run_loop(s, k0, n, plant_args, ctrl, cmd, flt, out)

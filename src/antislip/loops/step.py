@@ -30,6 +30,7 @@ from antislip.control.baselines import fuzzy_velocity_control, pi_velocity_contr
 from antislip.control.dhp import S_WA, S_WV, dhp_step
 from antislip.control.fuzzy import RuleBaseArrays
 from antislip.control.networks import N_WEIGHTS
+from antislip.errors import AntislipInputError
 from antislip.loops.faults import F_LOSS_TIME, actuate
 from antislip.model.integrate import plant_step
 from antislip.model.roads import FieldArrays
@@ -105,7 +106,14 @@ def python_controller_step(
     params: np.ndarray, v: float, omega: float, v_d: float, omega_d: float
 ) -> tuple[float, float]:
     """One step of the Python controller whose handle is ``params[0]``; torques checked finite."""
-    tl, tr = _PYTHON_CONTROLLERS[int(params[0])].step(v, omega, v_d, omega_d)
+    controller = _PYTHON_CONTROLLERS[int(params[0])]
+    out = controller.step(v, omega, v_d, omega_d)
+    try:
+        tl, tr = out
+    except (TypeError, ValueError):
+        raise AntislipInputError(
+            f"{type(controller).__name__}.step must return (tau_l, tau_r); got {out!r}"
+        ) from None
     return (
         _validate.finite("controller torque tau_l", tl),
         _validate.finite("controller torque tau_r", tr),
