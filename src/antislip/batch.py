@@ -6,6 +6,7 @@ except those the layout redesign retired (:data:`RETIRED`), which raise an
 :mod:`antislip.experiments.batch` (or the top-level names of :mod:`antislip`).
 """
 
+from antislip._compat import retired_attribute
 from antislip.experiments.batch import (
     DECIMATION,
     N_LOG,
@@ -74,14 +75,7 @@ RETIRED: frozenset[str] = frozenset(
 )
 
 
-def __getattr__(name: str) -> object:
-    if name in RETIRED:
-        raise AttributeError(
-            f"antislip.batch.{name} was retired in the layout redesign: logs are read by "
-            "series name (RunResult.series), and every closed loop runs in "
-            "antislip.loops.kernel.run_loop"
-        )
-    raise AttributeError(f"module 'antislip.batch' has no attribute {name!r}")
+__getattr__ = retired_attribute("antislip.batch", RETIRED)
 
 
 __all__ = [

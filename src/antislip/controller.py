@@ -6,6 +6,7 @@ except those the layout redesign retired (:data:`RETIRED`), which raise an
 :mod:`antislip.control.dhp_controller` (or the top-level names of :mod:`antislip`).
 """
 
+from antislip._compat import retired_attribute
 from antislip.control.dhp_controller import (
     C_ALPHA,
     C_COV_MAX,
@@ -46,14 +47,7 @@ from antislip.control.dhp_controller import (
 RETIRED: frozenset[str] = frozenset({})
 
 
-def __getattr__(name: str) -> object:
-    if name in RETIRED:
-        raise AttributeError(
-            f"antislip.controller.{name} was retired in the layout redesign: logs are read by "
-            "series name (RunResult.series), and every closed loop runs in "
-            "antislip.loops.kernel.run_loop"
-        )
-    raise AttributeError(f"module 'antislip.controller' has no attribute {name!r}")
+__getattr__ = retired_attribute("antislip.controller", RETIRED)
 
 
 __all__ = [

@@ -6,6 +6,7 @@ except those the layout redesign retired (:data:`RETIRED`), which raise an
 :mod:`antislip.experiments.learning` (or the top-level names of :mod:`antislip`).
 """
 
+from antislip._compat import retired_attribute
 from antislip.experiments.learning import (
     N_WEIGHTS,
     SETTLE_FROM,
@@ -49,14 +50,7 @@ RETIRED: frozenset[str] = frozenset(
 )
 
 
-def __getattr__(name: str) -> object:
-    if name in RETIRED:
-        raise AttributeError(
-            f"antislip.learn.{name} was retired in the layout redesign: logs are read by "
-            "series name (RunResult.series), and every closed loop runs in "
-            "antislip.loops.kernel.run_loop"
-        )
-    raise AttributeError(f"module 'antislip.learn' has no attribute {name!r}")
+__getattr__ = retired_attribute("antislip.learn", RETIRED)
 
 
 __all__ = [

@@ -6,6 +6,7 @@ except those the layout redesign retired (:data:`RETIRED`), which raise an
 :mod:`antislip.model.plant` (or the top-level names of :mod:`antislip`).
 """
 
+from antislip._compat import retired_attribute
 from antislip.model.plant import (
     N_STATE,
     PlantConfig,
@@ -24,14 +25,7 @@ from antislip.model.plant import (
 RETIRED: frozenset[str] = frozenset({})
 
 
-def __getattr__(name: str) -> object:
-    if name in RETIRED:
-        raise AttributeError(
-            f"antislip.plant.{name} was retired in the layout redesign: logs are read by "
-            "series name (RunResult.series), and every closed loop runs in "
-            "antislip.loops.kernel.run_loop"
-        )
-    raise AttributeError(f"module 'antislip.plant' has no attribute {name!r}")
+__getattr__ = retired_attribute("antislip.plant", RETIRED)
 
 
 __all__ = [

@@ -6,6 +6,7 @@ except those the layout redesign retired (:data:`RETIRED`), which raise an
 :mod:`antislip.model.roads` (or the top-level names of :mod:`antislip`).
 """
 
+from antislip._compat import retired_attribute
 from antislip.model.roads import (
     F_HEADER,
     FIVE_BAND_EDGES,
@@ -27,14 +28,7 @@ from antislip.model.roads import (
 RETIRED: frozenset[str] = frozenset({})
 
 
-def __getattr__(name: str) -> object:
-    if name in RETIRED:
-        raise AttributeError(
-            f"antislip.roads.{name} was retired in the layout redesign: logs are read by "
-            "series name (RunResult.series), and every closed loop runs in "
-            "antislip.loops.kernel.run_loop"
-        )
-    raise AttributeError(f"module 'antislip.roads' has no attribute {name!r}")
+__getattr__ = retired_attribute("antislip.roads", RETIRED)
 
 
 __all__ = [

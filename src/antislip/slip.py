@@ -6,6 +6,7 @@ except those the layout redesign retired (:data:`RETIRED`), which raise an
 :mod:`antislip.model.slip` (or the top-level names of :mod:`antislip`).
 """
 
+from antislip._compat import retired_attribute
 from antislip.model.slip import (
     P_B,
     P_D,
@@ -31,14 +32,7 @@ from antislip.model.slip import (
 RETIRED: frozenset[str] = frozenset({})
 
 
-def __getattr__(name: str) -> object:
-    if name in RETIRED:
-        raise AttributeError(
-            f"antislip.slip.{name} was retired in the layout redesign: logs are read by "
-            "series name (RunResult.series), and every closed loop runs in "
-            "antislip.loops.kernel.run_loop"
-        )
-    raise AttributeError(f"module 'antislip.slip' has no attribute {name!r}")
+__getattr__ = retired_attribute("antislip.slip", RETIRED)
 
 
 __all__ = [

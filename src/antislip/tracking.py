@@ -6,6 +6,7 @@ except those the layout redesign retired (:data:`RETIRED`), which raise an
 :mod:`antislip.experiments.tracking` (or the top-level names of :mod:`antislip`).
 """
 
+from antislip._compat import retired_attribute
 from antislip.control.dhp import (
     N_STATE,
 )
@@ -58,14 +59,7 @@ RETIRED: frozenset[str] = frozenset(
 )
 
 
-def __getattr__(name: str) -> object:
-    if name in RETIRED:
-        raise AttributeError(
-            f"antislip.tracking.{name} was retired in the layout redesign: logs are read by "
-            "series name (RunResult.series), and every closed loop runs in "
-            "antislip.loops.kernel.run_loop"
-        )
-    raise AttributeError(f"module 'antislip.tracking' has no attribute {name!r}")
+__getattr__ = retired_attribute("antislip.tracking", RETIRED)
 
 
 __all__ = [
