@@ -42,7 +42,7 @@ from antislip.experiments.learning import SETTLE_FROM, SUCCESS_RMS, simulation1_
 from antislip.experiments.tracking import TrackingConfig
 from antislip.loops.faults import NO_FAULTS, Faults
 from antislip.loops.kernel import batch_kernel
-from antislip.loops.log import N_LOG, N_SUMMARY, SUMMARY_FIELDS, log_series
+from antislip.loops.log import N_LOG, N_SUMMARY, SUMMARY_FIELDS, log_series, summary_record
 from antislip.loops.step import STATUS_OK
 from antislip.model.plant import PlantConfig
 from antislip.result import RunResult, status_of
@@ -239,7 +239,7 @@ class BatchResult:
             status=status,
             diverged_at=diverged_at,
             settings={"task": self.tasks[i]},
-            metrics={f: float(self.summary[i, k]) for k, f in enumerate(SUMMARY_FIELDS)},
+            metrics=summary_record(self.summary[i]),
         )
 
 
