@@ -324,12 +324,14 @@ def _env() -> dict[str, str]:
 
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT], ids=["TERM", "INT"])
 def test_a_signal_mid_run_cleans_up(tmp_path: Path, signum: int) -> None:
+    # A tracking run: a learning run saves what it did on Ctrl-C instead
+    # (test_longrun_cli.py::test_ctrl_c_saves_what_was_done_exits_130_and_resumes).
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "antislip", "learn", "--out", str(out)]
-    assert subprocess.run([*cmd, "--steps", "20"], env=_env(), capture_output=True).returncode == 0
+    cmd = [sys.executable, "-m", "antislip", "track", "--controller", "pi", "--out", str(out)]
+    assert subprocess.run(cmd, env=_env(), capture_output=True).returncode == 0
     before = folder_files(out)
     proc = subprocess.Popen(
-        [*cmd, "--steps", "3000000", "--seed", "1"],
+        [*cmd, "--extra-time", "40000", "--seed", "1"],
         env=_env(),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,

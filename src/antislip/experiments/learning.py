@@ -15,15 +15,16 @@ from typing import Any
 import numpy as np
 
 from antislip import _validate
-from antislip.control.dhp_controller import DHPController, DHPSettings
+from antislip.control.dhp_controller import DHPController, DHPSettings, guard_metrics
 from antislip.control.networks import N_WEIGHTS
 from antislip.control.spec import dhp_controller_spec
 from antislip.errors import AntislipInputError
 from antislip.io import write_json, write_npz
 from antislip.loops.faults import NO_FAULTS, Faults
-from antislip.loops.kernel import SETTLE_TOL, SETTLE_WINDOW
+from antislip.loops.kernel import EARLY_STEPS, SETTLE_TOL, SETTLE_WINDOW
 from antislip.loops.log import WHEEL_SERIES, log_series
 from antislip.loops.runner import closed_loop
+from antislip.loops.stream import ErrorSums
 from antislip.model.plant import PlantConfig
 from antislip.result import RunResult, status_of, status_text_of
 
@@ -77,10 +78,6 @@ def write_learning_files(run: RunResult, folder: str | os.PathLike[str]) -> dict
     }
 
 
-def _rms(x: np.ndarray) -> float:
-    return float(np.sqrt(np.mean(x * x))) if x.size else float("nan")
-
-
 def weights_settled_step(
     steps: np.ndarray, weights: np.ndarray, window: int = SETTLE_WINDOW, tol: float = SETTLE_TOL
 ) -> int | None:
@@ -124,23 +121,29 @@ def learning_metrics(
     action_weights: np.ndarray,
 ) -> dict[str, Any]:
     """Metrics of a Simulation-1 run (see module constants for the definitions)."""
+    sums = ErrorSums(SETTLE_FROM, EARLY_STEPS)
     ev = series["v"] - series["v_d"]
-    ew = series["omega"] - series["omega_d"]
+    sums.add(0, ev, series["omega"] - series["omega_d"])
     settled = weights_settled_step(weight_steps, action_weights)
+    return metrics_from_sums(sums, settled, status, seed, int(ev.size))
+
+
+def metrics_from_sums(
+    sums: ErrorSums, settled: int | None, status: str, seed: int, steps: int
+) -> dict[str, Any]:
+    """The metrics of :func:`learning_metrics` from a run's error sums and settling step.
+
+    The one definition of the metrics, for a run held in memory and for one streamed to
+    disk chunk by chunk (:mod:`antislip.experiments.longrun`).
+    """
+    max_v, max_w = sums.max_after()
     m: dict[str, Any] = {
         "status": status,
         "seed": seed,
-        "steps": int(ev.size),
-        "rms_v_error": _rms(ev[SETTLE_FROM:]),
-        "rms_omega_error": _rms(ew[SETTLE_FROM:]),
-        "rms_v_error_first_1000": _rms(ev[:1000]),
-        "rms_omega_error_first_1000": _rms(ew[:1000]),
-        "max_abs_v_error_after_3000": float(np.max(np.abs(ev[SETTLE_FROM:])))
-        if ev.size > SETTLE_FROM
-        else None,
-        "max_abs_omega_error_after_3000": float(np.max(np.abs(ew[SETTLE_FROM:])))
-        if ew.size > SETTLE_FROM
-        else None,
+        "steps": steps,
+        **sums.rms(),
+        "max_abs_v_error_after_3000": max_v,
+        "max_abs_omega_error_after_3000": max_w,
         "weights_settled_step": settled,
         "weights_settled_definition": (
             f"first step after which no action-network weight moves more than {SETTLE_TOL} "
@@ -150,14 +153,6 @@ def learning_metrics(
             f"status ok and both RMS errors over steps {SETTLE_FROM}.. at most {SUCCESS_RMS}"
         ),
     }
-    for key in (
-        "rms_v_error",
-        "rms_omega_error",
-        "rms_v_error_first_1000",
-        "rms_omega_error_first_1000",
-    ):
-        if not np.isfinite(m[key]):
-            m[key] = None
     m["success"] = bool(
         status == "ok"
         and m["rms_v_error"] is not None
@@ -209,6 +204,7 @@ def run_learning(
     metrics = learning_metrics(
         series, status_text_of(out.status), controller.seed, out.weight_steps, action
     )
+    metrics.update(guard_metrics(controller))
     return RunResult(
         kind="learning",
         series=series,

@@ -145,6 +145,8 @@ def closed_loop(
     reference: np.ndarray | None = None,
     err_from: int = 0,
     learn: bool = True,
+    noise: np.ndarray | None = None,
+    encoder_noise: np.ndarray | None = None,
 ) -> LoopOutput:
     """Run ``n`` sampling instants of a closed loop from absolute step ``k0``.
 
@@ -183,6 +185,9 @@ def closed_loop(
         First absolute step of the summary's error window.
     learn : bool
         Whether the adaptive critic learns while it drives.
+    noise, encoder_noise : numpy.ndarray, optional
+        ``(n, 2)`` pre-drawn noise on (v, omega) and on the encoders, in place of the draws
+        of ``faults`` (a run in chunks draws each chunk's from one stream it carries on).
     """
     n = _validate.positive_int("steps", n)
     spec = as_spec(controller)
@@ -214,12 +219,17 @@ def closed_loop(
         dist = plant.disturbance_sequence(k0 + n)[k0:]
     else:
         dist = np.zeros((0, 2))
-    noisy = faults.noise_v > 0.0 or faults.noise_omega > 0.0
+    if noise is None:
+        noisy = faults.noise_v > 0.0 or faults.noise_omega > 0.0
+        noise = faults.noise(n, k0) if noisy else np.zeros((0, 2))
+    if encoder_noise is None:
+        wheel = faults.noise_wheel > 0.0
+        encoder_noise = faults.encoder_noise(n, k0) if wheel else np.zeros((0, 2))
     flt = FaultArgs(
         faults.packed(),
-        faults.noise(n, k0) if noisy else np.zeros((0, 2)),
+        _rows_or_none(noise, n if noise.shape[0] else 0, "noise"),
         dist,
-        faults.encoder_noise(n, k0) if faults.noise_wheel > 0.0 else np.zeros((0, 2)),
+        _rows_or_none(encoder_noise, n if encoder_noise.shape[0] else 0, "encoder noise"),
     )
     dec = _validate.positive_int("decimation", weight_decimation) if weight_decimation else 1
     first = (k0 + dec - 1) // dec

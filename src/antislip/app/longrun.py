@@ -1,0 +1,176 @@
+"""``antislip learn`` as a long run: streamed to disk, checkpointed, resumable, Ctrl-C safe.
+
+The command's engine is :func:`antislip.experiments.longrun.learn_streaming`; this module
+ties it to a resolved scenario and its result folder: what a resume reads back (the scenario
+and the files it refers to, kept in the run's private folder ``.antislip-run``), how a
+resume checks that it continues the same run, and the line the command reports.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import hashlib
+import shutil
+from pathlib import Path
+from typing import Any, NamedTuple
+
+from antislip.app.schema import COPIED_NAMES, SCENARIO_FILE, SIMULATION1_COMMANDS, LearnSpec
+from antislip.app.schema import Scenario as Scenario
+from antislip.errors import AntislipInputError
+
+TYPE_CHECKING = False
+if TYPE_CHECKING:
+    from antislip.experiments.longrun import LongRunOptions
+
+
+def add_long_run_args(lrn: argparse.ArgumentParser) -> None:
+    """The flags of ``antislip learn`` that say how a run is carried out, not what it is."""
+    lrn.add_argument(
+        "--resume",
+        metavar="DIR",
+        help="continue the run whose output folder is DIR from its last checkpoint "
+        "(after a kill or Ctrl-C), with the scenario it was started with",
+    )
+    lrn.add_argument(
+        "--checkpoint-every",
+        type=int,
+        metavar="N",
+        help="write a checkpoint every N steps, rounded up to whole chunks of 65536 "
+        "(default 4194304; 0: only at Ctrl-C)",
+    )
+    lrn.add_argument(
+        "--full-log",
+        action="store_true",
+        help="also stream every step of every series to full_log.NNNNNN.npz (run.npz keeps "
+        "at most 20000 rows a series)",
+    )
+
+
+class LearnOutcome(NamedTuple):
+    """Exit code and report of a learn run (the runner prints it once files are in place)."""
+
+    code: int
+    report: str
+
+
+def resume_scenario(folder: str, overrides: dict[str, object]) -> Scenario:
+    """The scenario of the run whose checkpoint is in ``folder`` (``--resume DIR``).
+
+    Flags given beside ``--resume`` must not change it (an error naming the folder if they
+    do): a resume continues a run, it does not start another.
+    """
+    from antislip.app.resolve import load_scenario
+    from antislip.experiments.longrun import RUN_DIR
+
+    base = Path(folder)
+    saved = base / RUN_DIR / SCENARIO_FILE
+    if not saved.is_file():
+        raise AntislipInputError(f"{folder}: no run to resume (no {RUN_DIR}/{SCENARIO_FILE})")
+    out = overrides.pop("output.folder", None)
+    if out is not None and Path(str(out)).resolve() != base.resolve():
+        raise AntislipInputError(f"--out {out} is not the folder being resumed ({folder})")
+    where = {"output.folder": str(base)}
+    scn = load_scenario(saved, where)
+    if overrides and load_scenario(saved, {**overrides, **where}).to_toml() != scn.to_toml():
+        raise AntislipInputError(
+            f"{folder}: the flags given change the scenario of the run being resumed "
+            f"({', '.join(sorted(overrides))}); give --resume alone"
+        )
+    return scn
+
+
+def _identity(scn: Scenario, stage: Path) -> tuple[str, dict[str, bytes]]:
+    """What the run is (its resolved scenario but its output folder, and the files it refers
+    to) and the files a resume reads back."""
+    files = {
+        n: (stage / n).read_bytes()
+        for n in (SCENARIO_FILE, *COPIED_NAMES.values())
+        if (stage / n).is_file()
+    }
+    h = hashlib.sha256(dataclasses.replace(scn, output="").to_toml(relative_to=stage).encode())
+    for name, data in sorted(files.items()):
+        if name == SCENARIO_FILE:
+            continue
+        h.update(name.encode() + b"\0" + hashlib.sha256(data).digest())
+    return h.hexdigest(), files
+
+
+def run_learn(
+    scn: Scenario,
+    stage: Path,
+    out: Path,
+    controller: Any,
+    options: LongRunOptions | None = None,
+) -> LearnOutcome:
+    """Run a learn scenario streamed into ``stage`` (result folder ``out``).
+
+    ``controller`` is the DHP controller the scenario starts from. Exit codes: 0 done,
+    3 diverged, 130 interrupted (Ctrl-C; a checkpoint is kept for ``--resume``).
+    """
+    from antislip.app.exits import EXIT_DIVERGED, EXIT_INTERRUPTED
+    from antislip.app.inputs import read_command_csv
+    from antislip.experiments.longrun import (
+        LongRunOptions,
+        learn_streaming,
+        simulation1_source,
+        stepped_source,
+    )
+    from antislip.io import _STAGE_PREFIX
+
+    lrn = scn.learn or LearnSpec()
+    cfg = scn.plant_config()
+    if lrn.commands == SIMULATION1_COMMANDS:
+        source = simulation1_source(cfg.T)
+    else:
+        source = stepped_source(read_command_csv(lrn.commands), cfg.T)
+    identity, files = _identity(scn, stage.resolve())
+    opts = options or LongRunOptions()
+    if opts.resume:  # the stage a killed run left behind (the folder's lock is ours)
+        for old in out.glob(f"{_STAGE_PREFIX}*"):
+            if old.is_dir() and not old.is_symlink() and old.resolve() != stage.resolve():
+                shutil.rmtree(old, ignore_errors=True)
+    settings = {
+        "settings": controller.settings.to_dict(),
+        "vehicle": controller.params.to_dict(),
+        "T": cfg.T,
+        "substeps": cfg.substeps,
+        "variant": cfg.variant,
+        "faults": scn.faults.to_dict(),
+        "road": cfg.road.to_dict(),
+        "seed": controller.seed,
+        "k0": 0,
+        "decimation": lrn.decimation,
+    }
+    res = learn_streaming(
+        controller, cfg, lrn.steps, source, out, stage, faults=scn.faults,
+        decimation=lrn.decimation, options=opts, settings=settings,
+        identity=identity, inputs=files,
+    )  # fmt: skip
+    controller.save(stage / "weights.npz")
+    m = res.run.metrics
+    if res.ending == "interrupted":
+        return LearnOutcome(
+            EXIT_INTERRUPTED,
+            f"{m['status']}; wrote what was done to {out} (continue with --resume {out})",
+        )
+    if res.ending != "ok":  # figures only of a run that finished
+        return LearnOutcome(EXIT_DIVERGED, f"{m['status']}; wrote what was logged to {out}")
+    from antislip.experiments import plotting
+    from antislip.io import save_figure
+
+    save_figure(plotting.plot_learning_tracking(res.run), stage / "tracking.png")
+    save_figure(plotting.plot_learning_weights(res.run), stage / "weights.png")
+
+    def num(x: float | None, unit: str) -> str:
+        return "n/a (run shorter than 3000 steps)" if x is None else f"{x:.4g} {unit}"
+
+    return LearnOutcome(
+        0,
+        f"seed {m['seed']}: {m['status']}, RMS after step 3000: v {num(m['rms_v_error'], 'm/s')}, "
+        f"omega {num(m['rms_omega_error'], 'rad/s')}; weights settled at step "
+        f"{m['weights_settled_step']}; success={m['success']}; wrote {out}",
+    )
+
+
+__all__ = ["LearnOutcome", "resume_scenario", "run_learn"]
