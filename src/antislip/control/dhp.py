@@ -79,17 +79,13 @@ def dhp_step(
     weights after every ``copy_period``-th learning step. u(t) is computed before the updates,
     so they act from the next step on. Step 2 (applying u) is the caller's.
     """
+    # Views into the state are made where they are used: each costs reference counting.
     wa = st[S_WA : S_WA + N_WEIGHTS]
-    wv = st[S_WV : S_WV + N_WEIGHTS]
-    wc = st[S_WC : S_WC + N_WEIGHTS]
-    theta = st[S_THETA : S_THETA + 2 * N_THETA].reshape((2, N_THETA))
-    cov = st[S_COV : S_COV + 2 * N_THETA * N_THETA].reshape((2, N_THETA, N_THETA))
     ha = st[S_HA : S_HA + N_HIDDEN]
-    hc = st[S_HC : S_HC + N_HIDDEN]
-    hv = st[S_HV : S_HV + N_HIDDEN]
-    grad = st[S_GRAD : S_GRAD + N_WEIGHTS]
 
     if learn and cfg[C_MODEL] == MODEL_RLS and st[S_PREV + 4] != 0.0:
+        theta = st[S_THETA : S_THETA + 2 * N_THETA].reshape((2, N_THETA))
+        cov = st[S_COV : S_COV + 2 * N_THETA * N_THETA].reshape((2, N_THETA, N_THETA))
         rls_update(
             theta, cov, st[S_PREV], st[S_PREV + 1], st[S_PREV + 2], st[S_PREV + 3], v, omega,
             cfg[C_FORGET], cfg[C_COV_MAX],
@@ -98,6 +94,12 @@ def dhp_step(
     tau_l, tau_r, ga1, ga2 = forward(wa, v, omega, v_d, omega_d, cfg[C_TAU_MAX], ha)
 
     if learn:
+        wv = st[S_WV : S_WV + N_WEIGHTS]
+        wc = st[S_WC : S_WC + N_WEIGHTS]
+        theta = st[S_THETA : S_THETA + 2 * N_THETA].reshape((2, N_THETA))
+        hc = st[S_HC : S_HC + N_HIDDEN]
+        hv = st[S_HV : S_HV + N_HIDDEN]
+        grad = st[S_GRAD : S_GRAD + N_WEIGHTS]
         gamma = cfg[C_GAMMA]
         (v1, w1, jx00, jx01, jx10, jx11, ju00, ju01, ju10, ju11) = predict(
             theta, v, omega, tau_l, tau_r
