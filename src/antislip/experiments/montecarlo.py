@@ -33,13 +33,14 @@ from antislip.errors import AntislipInputError
 from antislip.experiments.batch import BatchResult, BatchRun, dhp_controller, run_batch
 from antislip.experiments.learning import simulation1
 from antislip.experiments.progress import ProgressBar
+from antislip.experiments.study_summary import SIM2_RECORDED, figures, summarize, summary_table
 from antislip.experiments.tracking import (
     TrackingConfig,
     VelocityControllerSpec,
     controller_by_name,
     dhp_controller_spec,
 )
-from antislip.io import check_writable_dir, save_figure, write_json, write_text
+from antislip.io import check_writable_dir, write_json, write_text
 from antislip.loops.step import STATUS_OK
 from antislip.model.plant import PlantConfig
 from antislip.model.roads import FIVE_BAND_EDGES, five_band_field, road
@@ -180,32 +181,68 @@ def simulation1_study(
     *,
     threads: int | None = None,
     progress: Callable[[int, int], None] | None = None,
+    runner: Any = None,
+    store: str | Path | None = None,
 ) -> StudyResult:
-    """Simulation 1 from seeds ``seed .. seed + runs - 1``."""
+    """Simulation 1 from seeds ``seed .. seed + runs - 1``.
+
+    The seeds go to the batch engine :data:`CHUNK` at a time, each chunk through
+    ``runner`` (a :mod:`~antislip.experiments.distributed` runner; default here, on
+    ``threads``) and, with ``store`` (a folder), kept there as it finishes, so the same
+    study run again goes on from the chunks kept.
+    """
     runs, steps = _validate.positive_int("runs", runs), _validate.positive_int("steps", steps)
     seeds = _seeds(seed, runs)  # Python ints: seed + i never overflows nor turns float
     st = settings or DHPSettings()
-    pc = PlantConfig(variant=variant)
+    PlantConfig(variant=variant)  # the variant is checked before any run
     _validate.check_budget(
         f"montecarlo sim1: {runs} runs x {steps} steps", runs * RECORD_BYTES + 16 * steps,
         runs * steps, "give fewer runs or steps (or split the seeds over several studies)",
         cores=None,
     )  # fmt: skip
     t0 = time.perf_counter()
-    records: list[Sim1Record] = []
-    # Build the runs chunk by chunk: memory stays O(chunk) besides the records.
-    for start in range(0, runs, CHUNK * 8):
-        part = seeds[start : start + CHUNK * 8]
-        batch = [
-            BatchRun(dhp_controller(st, int(s), pc.params, pc.T), pc, steps=steps) for s in part
-        ]
-        res = run_batch(
-            batch, threads=threads, chunk=CHUNK, progress=_offset(progress, start, runs)
-        )
-        records += _sim1_records(part, res)
     config = {"study": "sim1", "runs": runs, "seed": seed, "steps": steps, "variant": variant}
     config["settings"] = st.to_dict()
+    # A chunk is its seeds (its runs are made where it runs): memory stays O(chunk).
+    payloads = [(tuple(seeds[a : a + CHUNK]), st, steps, variant) for a in range(0, runs, CHUNK)]
+    blocks = _run(_sim1_chunk, payloads, [len(p[0]) for p in payloads], config, runner,
+                  threads, store, progress)  # fmt: skip
+    records: list[Sim1Record] = []
+    for (part, *_), block in zip(payloads, blocks, strict=True):
+        records += _sim1_records(part, BatchResult(block, ("simulation1",) * len(part)))
     return StudyResult("sim1", tuple(records), config, time.perf_counter() - t0)
+
+
+def _sim1_chunk(payload: tuple[Any, ...], threads: int | None) -> np.ndarray:
+    """Summary rows of a chunk of Simulation-1 seeds (one batch-engine call, on any process)."""
+    seeds, st, steps, variant = payload
+    pc = PlantConfig(variant=variant)
+    runs = [BatchRun(dhp_controller(st, int(s), pc.params, pc.T), pc, steps=steps) for s in seeds]
+    return run_batch(runs, threads=threads, chunk=max(1, len(runs))).summary
+
+
+def _run(
+    function: Callable[[Any, int | None], np.ndarray],
+    payloads: list[Any],
+    sizes: list[int],
+    definition: dict[str, Any],
+    runner: Any,
+    threads: int | None,
+    store: str | Path | None,
+    progress: Callable[[int, int], None] | None,
+) -> list[np.ndarray]:
+    """The chunks' summary rows: kept in ``store`` (bound to ``definition``) or run now."""
+    from antislip.experiments.chunks import ChunkStore, run_chunks, study_hash
+    from antislip.experiments.distributed import LocalRunner
+
+    kept = None
+    if store is not None:
+        digest = study_hash({"montecarlo": definition, "chunk": CHUNK, "sizes": sizes})
+        # A changed study in the same folder starts afresh (its files replace the old ones).
+        kept = ChunkStore(store, digest, sizes, {"montecarlo": definition}, replace_other=True)
+    active = runner or LocalRunner(threads)
+    blocks, _ = run_chunks(function, payloads, sizes, active, kept, progress=progress)
+    return blocks
 
 
 def _seeds(seed: int, runs: int) -> list[int]:
@@ -286,8 +323,13 @@ def simulation2_study(
     *,
     threads: int | None = None,
     progress: Callable[[int, int], None] | None = None,
+    runner: Any = None,
+    store: str | Path | None = None,
 ) -> StudyResult:
     """Simulation 2 on ``runs`` random five-band roads, every variant x controller.
+
+    ``runner`` and ``store`` as for :func:`simulation1_study` (the reference runs on road 1
+    run here first).
 
     DHP starts every road from ``dhp_start``'s weights (default: those Simulation 1 learns
     from ``dhp_seed``) and learns on while it drives.
@@ -320,29 +362,25 @@ def simulation2_study(
     ref_res = run_batch(ref_runs, tcfg, threads=threads)
     refs = [ref_res.logs[i][:, 1:3] for i in range(len(pairs))]
     children = np.random.SeedSequence(seed).spawn(runs)
-    records: list[Sim2Record] = []
     per_road = len(pairs)
-    roads_per_call = max(1, CHUNK * 4 // per_road)
-    for start in range(0, runs, roads_per_call):
-        idx = range(start, min(runs, start + roads_per_call))
-        drawn = [random_road(np.random.default_rng(children[i]), rr, wr) for i in idx]
-        batch = []
-        for i, (vals, edges) in zip(idx, drawn, strict=True):
-            fld = five_band_field(vals.tolist(), edges.tolist(), name=f"random road {i}")
-            for j, (v, c) in enumerate(pairs):
-                batch.append(
-                    BatchRun(specs[c], PlantConfig(variant=v, road=fld), "tracking", reference=j)
-                )
-        res = run_batch(
-            batch,
-            tcfg,
-            refs,
-            threads=threads,
-            chunk=CHUNK,
-            progress=_offset(progress, start, runs, per_road),
-        )
+    roads_per_chunk = max(1, CHUNK // per_road)
+    # A chunk is its roads' indices and child seeds: the roads are drawn where it runs.
+    payloads: list[tuple[Any, ...]] = []
+    for a in range(0, runs, roads_per_chunk):
+        idx = tuple(range(a, min(runs, a + roads_per_chunk)))
+        payloads.append((idx, tuple(children[i] for i in idx), rr, wr, pairs, specs, refs))
+    definition = {"study": "sim2", "runs": runs, "seed": seed, "rho_range": rr, "width_range": wr,
+                  "pairs": pairs, "specs": {c: (sp.code, sp.params, sp.state0)
+                                            for c, sp in specs.items()}}  # fmt: skip
+    sizes = [len(p[0]) * per_road for p in payloads]
+    blocks = _run(_sim2_chunk, payloads, sizes, definition, runner, threads, store,
+                  _offset(progress, 0, runs, per_road))  # fmt: skip
+    records: list[Sim2Record] = []
+    for (idx, kids, *_), block in zip(payloads, blocks, strict=True):
+        res = BatchResult(block, ("tracking",) * block.shape[0])
         k = 0
-        for i, (vals, edges) in zip(idx, drawn, strict=True):
+        for i, child in zip(idx, kids, strict=True):
+            vals, edges = random_road(np.random.default_rng(child), rr, wr)
             for v, c in pairs:
                 got = [_num(getattr(res, m)[k]) for m in SIM2_RECORDED]
                 status = _status(int(res.status[k]))
@@ -365,116 +403,21 @@ def simulation2_study(
     return StudyResult("sim2", tuple(records), config, time.perf_counter() - t0)
 
 
-# --- summaries, figures, files ------------------------------------------------------------------
+def _sim2_chunk(payload: tuple[Any, ...], threads: int | None) -> np.ndarray:
+    """Summary rows of a chunk of random roads x (variant, controller) pairs (one call)."""
+    idx, kids, rr, wr, pairs, specs, refs = payload
+    batch = []
+    for i, child in zip(idx, kids, strict=True):
+        vals, edges = random_road(np.random.default_rng(child), rr, wr)
+        fld = five_band_field(vals.tolist(), edges.tolist(), name=f"random road {i}")
+        for j, (v, c) in enumerate(pairs):
+            batch.append(
+                BatchRun(specs[c], PlantConfig(variant=v, road=fld), "tracking", reference=j)
+            )
+    return run_batch(batch, TrackingConfig(), refs, threads=threads, chunk=len(batch)).summary
 
 
-def _stats(x: np.ndarray) -> dict[str, Any]:
-    f = x[np.isfinite(x)]
-    if f.size == 0:
-        return {"n": 0, "n_missing": int(x.size)}
-    q = np.percentile(f, [5, 50, 95])
-    return {
-        "n": int(f.size),
-        "n_missing": int(x.size - f.size),
-        "mean": float(f.mean()),
-        "min": float(f.min()),
-        "p5": float(q[0]),
-        "median": float(q[1]),
-        "p95": float(q[2]),
-        "max": float(f.max()),
-    }
-
-
-SIM1_METRICS = ("rms_v_error", "rms_omega_error", "weights_settled_step")
-SIM2_METRICS = ("max_distance", "max_path_deviation", "rms_v_error", "rms_omega_error")
-#: The metrics of a Sim2Record, in its field order.
-SIM2_RECORDED = (*SIM2_METRICS, "max_abs_torque")
-UNITS = {
-    "rms_v_error": "m/s",
-    "rms_omega_error": "rad/s",
-    "weights_settled_step": "step",
-    "max_distance": "m",
-    "max_path_deviation": "m",
-}
-
-
-def summarize(result: StudyResult) -> dict[str, Any]:
-    """Success / divergence counts and distribution statistics of every metric, per group."""
-    if result.study == "sim1":
-        recs = result.records
-        return {
-            "runs": len(recs),
-            "success_rate": float(np.mean([r.success for r in recs])) if recs else None,
-            "diverged": int(sum(r.status != "ok" for r in recs)),
-            "not_settled": int(sum(r.weights_settled_step is None for r in recs)),
-            "metrics": {m: _stats(result.column(m)) for m in SIM1_METRICS},
-        }
-    groups: dict[str, Any] = {}
-    for v in result.config["variants"]:
-        for c in result.config["controllers"]:
-            group = [r for r in result.records if r.variant == v and r.controller == c]
-            groups[f"{v}/{c}"] = {
-                "runs": len(group),
-                "diverged": int(sum(r.status != "ok" for r in group)),
-                "metrics": {
-                    m: _stats(result.column(m, variant=v, controller=c)) for m in SIM2_METRICS
-                },
-            }
-    return {"roads": result.config["runs"], "groups": groups}
-
-
-def summary_table(result: StudyResult, summary: dict[str, Any] | None = None) -> str:
-    """The summary as a plain-text table for the terminal."""
-    s = summary or summarize(result)
-
-    def row(label: str, st: dict[str, Any]) -> str:
-        if st["n"] == 0:
-            return f"{label:<34} {'n/a':>10}"
-        return (
-            f"{label:<34} {st['median']:>10.4g} {st['p5']:>10.4g} {st['p95']:>10.4g}"
-            f" {st['max']:>10.4g} {st['n_missing']:>6}"
-        )
-
-    head = f"{'metric':<34} {'median':>10} {'p5':>10} {'p95':>10} {'max':>10} {'n/a':>6}"
-    if result.study == "sim1":
-        lines = [
-            f"Simulation 1, {s['runs']} seeds: success {100 * s['success_rate']:.1f} %,"
-            f" diverged {s['diverged']}, weights not settled {s['not_settled']}",
-            head,
-        ]
-        lines += [f"{row(f'{m} [{UNITS[m]}]', st)}" for m, st in s["metrics"].items()]
-        return "\n".join(lines)
-    lines = [f"Simulation 2, {s['roads']} random roads", head]
-    for g, gs in s["groups"].items():
-        lines.append(f"-- {g}: {gs['runs']} runs, diverged {gs['diverged']}")
-        lines += [f"{row(f'  {m} [{UNITS[m]}]', st)}" for m, st in gs["metrics"].items()]
-    return "\n".join(lines)
-
-
-def figures(result: StudyResult, folder: Path) -> list[Path]:
-    """One figure a metric: histogram (Simulation 1) or box plots per controller (Sim 2)."""
-    from antislip.experiments import plotting
-
-    paths = []
-    if result.study == "sim1":
-        for m in SIM1_METRICS:
-            fig = plotting.plot_distribution(
-                {"dhp": result.column(m)}, f"{m} [{UNITS[m]}]", kind="hist",
-                title=f"Simulation 1 over {len(result.records)} seeds: {m}",
-            )  # fmt: skip
-            paths.append(save_figure(fig, folder / f"sim1_{m}.png"))
-        return paths
-    for v in result.config["variants"]:
-        for m in SIM2_METRICS:
-            groups = {
-                c: result.column(m, variant=v, controller=c) for c in result.config["controllers"]
-            }
-            fig = plotting.plot_distribution(
-                groups, f"{m} [{UNITS[m]}]",
-                title=f"Simulation 2, {result.config['runs']} random roads, {v} variant: {m}",
-            )  # fmt: skip
-            paths.append(save_figure(fig, folder / f"sim2_{m}_{v}.png"))
-    return paths
+# --- the command ----------------------------------------------------------------------------
 
 
 def run_study(
@@ -484,19 +427,27 @@ def run_study(
     *,
     quiet: bool = False,
     stream: IO[str] | None = None,
+    dask: str | None = None,
+    store: str | Path | None = None,
     **options: Any,
 ) -> StudyResult:
-    """Run a study, write runs.csv, summary.json and the figures into ``out``; print the table."""
+    """Run a study, write runs.csv, summary.json and the figures into ``out``; print the table.
+
+    ``dask`` (``ADDRESS`` or ``local:N``) runs the chunks on Dask
+    (:mod:`antislip.experiments.distributed`); ``store`` keeps each finished chunk there,
+    so the same study run again after a kill goes on from them.
+    """
+    from antislip.experiments.distributed import make_runner
+
     if study not in STUDIES:
         raise AntislipInputError(f"unknown study {study!r}; allowed: {', '.join(STUDIES)}")
     runs = _validate.positive_int("runs", runs)
     folder = check_writable_dir(out)
     bar = ProgressBar(f"montecarlo {study}", enabled=False if quiet else None)
     try:
-        if study == "sim1":
-            result = simulation1_study(runs, progress=bar, **options)
-        else:
-            result = simulation2_study(runs, progress=bar, **options)
+        with make_runner(dask, options.get("threads")) as runner:
+            go = simulation1_study if study == "sim1" else simulation2_study
+            result = go(runs, progress=bar, runner=runner, store=store, **options)
     finally:
         bar.close()
     summary = summarize(result)

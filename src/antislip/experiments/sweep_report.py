@@ -1,0 +1,175 @@
+"""A sweep's files: the tidy table (CSV, and Parquet when pyarrow is there), its summary, plots.
+
+The table (:func:`~antislip.experiments.sweep.sweep_table`) is one row a run: ``run`` (the
+point's index), one column a grid key, ``task`` and the batch engine's metrics.
+``runs.csv`` writes floats with ``repr`` (read back exactly), an empty cell for a metric
+that does not exist for the run (NaN) and ``True``/``False`` for ``success``;
+``runs.parquet`` holds the same columns typed, written only when :mod:`pyarrow` imports
+(``pip install 'antislip[parquet]'``). ``summary.json`` gives the success rate, the
+diverged count and :func:`~antislip.experiments.study_summary.stats` of every metric,
+overall and for each value of each grid key other than ``seed``; the figures show the
+main metrics' distribution per value of each such key (a histogram when only seeds vary).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from antislip.experiments.study_summary import stats
+from antislip.experiments.sweep import SweepResult, sweep_table
+from antislip.io import save_figure, write_bytes, write_json, write_text
+
+#: The metrics summarized and plotted, per task, with their units.
+MAIN_METRICS = {
+    "simulation1": {"rms_v_error": "m/s", "rms_omega_error": "rad/s", "weights_settled_step": ""},
+    "tracking": {
+        "max_path_deviation": "m", "rms_v_error": "m/s", "rms_omega_error": "rad/s",
+        "max_abs_torque": "N m",
+    },
+}  # fmt: skip
+#: A grid key with more values than this gets no per-value summary or figure.
+MAX_GROUPS = 30
+
+
+def _cell(v: Any) -> str:
+    if isinstance(v, float | np.floating):
+        return "" if not math.isfinite(float(v)) else repr(float(v))
+    if isinstance(v, np.bool_ | bool):
+        return str(bool(v))
+    if isinstance(v, np.integer):
+        return str(int(v))
+    return str(v)
+
+
+def table_csv(cols: dict[str, np.ndarray]) -> str:
+    """The table as CSV text (header: the column names; empty cell for NaN)."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(list(cols))
+    n = len(next(iter(cols.values()))) if cols else 0
+    for i in range(n):
+        w.writerow([_cell(c[i]) for c in cols.values()])
+    return buf.getvalue()
+
+
+def write_parquet(cols: dict[str, np.ndarray], path: Path) -> Path | None:
+    """Write the table as Parquet (atomically) if pyarrow imports; None when it does not."""
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        return None
+    table = pa.table({k: pa.array(v.tolist()) for k, v in cols.items()})
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink)
+    return write_bytes(path, sink.getvalue().to_pybytes())
+
+
+def _groups(result: SweepResult) -> dict[str, dict[str, np.ndarray]]:
+    """Grid key -> value label -> row mask, for the keys (not ``seed``) worth a group."""
+    out: dict[str, dict[str, np.ndarray]] = {}
+    points = result.plan.grid.points()
+    for key, values in zip(result.plan.grid.keys, result.plan.grid.values, strict=True):
+        if key == "seed" or not 1 < len(values) <= MAX_GROUPS:
+            continue
+        col = [p[key] for p in points]
+        out[key] = {_cell(v): np.array([c == v for c in col]) for v in values}
+    return out
+
+
+def _part(cols: dict[str, np.ndarray], mask: np.ndarray, metrics: dict[str, str]) -> dict:
+    n = int(mask.sum())
+    # Success is Simulation 1's criterion (RMS errors after step 3000): its runs only.
+    sim1 = mask & (cols["task"] == "simulation1")
+    return {
+        "runs": n,
+        "success_rate": float(np.mean(cols["success"][sim1])) if sim1.any() else None,
+        "diverged": int(np.sum(cols["status"][mask] != -1)),
+        "metrics": {m: stats(np.asarray(cols[m][mask], dtype=float)) for m in metrics},
+    }
+
+
+def summarize_sweep(result: SweepResult) -> dict[str, Any]:
+    """Success, divergence and metric statistics, overall and per value of each grid key."""
+    cols = result.batch.table()
+    metrics = _metrics(result)
+    everything = np.ones(len(result.plan.points), dtype=bool)
+    out = _part(cols, everything, metrics)
+    out["by_key"] = {
+        key: {label: _part(cols, mask, metrics) for label, mask in groups.items()}
+        for key, groups in _groups(result).items()
+    }
+    return out
+
+
+def _metrics(result: SweepResult) -> dict[str, str]:
+    merged: dict[str, str] = {}
+    for task in dict.fromkeys(result.plan.tasks):
+        merged.update(MAIN_METRICS[task])
+    return merged
+
+
+def sweep_figures(result: SweepResult, folder: Path) -> list[Path]:
+    """One figure a main metric and grid key (box plots per value), or a histogram each."""
+    from antislip.experiments import plotting
+
+    cols = result.batch.table()
+    groups = _groups(result) or {"": {"all runs": np.ones(len(result.plan.points), dtype=bool)}}
+    paths = []
+    n = len(result.plan.points)
+    for m, unit in _metrics(result).items():
+        label = f"{m} [{unit}]" if unit else m
+        for key, masks in groups.items():
+            data = {g: np.asarray(cols[m][mask], dtype=float) for g, mask in masks.items()}
+            fig = plotting.plot_distribution(
+                data, label, kind="box" if key else "hist",
+                title=f"sweep of {n} runs: {m}" + (f" by {key}" if key else ""),
+            )  # fmt: skip
+            name = f"sweep_{m}" + (f"_by_{key.replace('.', '_')}" if key else "") + ".png"
+            paths.append(save_figure(fig, folder / name))
+    return paths
+
+
+def write_sweep_files(result: SweepResult, folder: Path, figures: bool = True) -> list[Path]:
+    """``runs.csv``, ``runs.parquet`` (with pyarrow), ``summary.json`` and the figures."""
+    cols = sweep_table(result)
+    paths = [write_text(folder / "runs.csv", table_csv(cols))]
+    parquet = write_parquet(cols, folder / "runs.parquet")
+    if parquet is not None:
+        paths.append(parquet)
+    summary = summarize_sweep(result)
+    # no wall time, no runner: the same sweep gives the same file wherever it ran
+    paths.append(write_json(folder / "summary.json", {"sweep": result.plan.description,
+                                                      "summary": summary}))  # fmt: skip
+    if figures:
+        paths += sweep_figures(result, folder)
+    return paths
+
+
+def summary_line(result: SweepResult, summary: dict[str, Any] | None = None) -> str:
+    """One line: runs, success rate, diverged, chunks run and skipped, runner, wall time."""
+    s = summary or summarize_sweep(result)
+    rate = "n/a" if s["success_rate"] is None else f"{100 * s['success_rate']:.1f} %"
+    task = "/".join(dict.fromkeys(result.plan.tasks))
+    return (
+        f"sweep: {s['runs']} {task} runs, success {rate}, diverged {s['diverged']}; "
+        f"{result.ran_chunks} chunks run, {result.skipped_chunks} kept from before; "
+        f"{result.runner}; {result.seconds:.1f} s"
+    )
+
+
+__all__ = [
+    "MAIN_METRICS",
+    "summarize_sweep",
+    "summary_line",
+    "sweep_figures",
+    "table_csv",
+    "write_parquet",
+    "write_sweep_files",
+]
