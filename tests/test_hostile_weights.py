@@ -27,12 +27,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from antislip.control.dhp import N_STATE, S_COV, S_K, S_WA
-from antislip.control.dhp_controller import (
-    MAX_WEIGHTS_BYTES,
-    DHPController,
-    DHPSettings,
-    read_weights_bytes,
-)
+from antislip.control.dhp_controller import DHPController, DHPSettings
+from antislip.control.weights_file import MAX_WEIGHTS_BYTES, read_weights_bytes
 from antislip.errors import AntislipInputError
 from antislip.model.params import VehicleParams
 

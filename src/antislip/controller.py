@@ -22,9 +22,6 @@ from antislip.control.dhp_controller import (
     MODEL_RLS,
     MODELS,
     N_CONFIG,
-    N_HIDDEN,
-    N_IN,
-    N_OUT,
     N_STATE,
     N_THETA,
     N_WEIGHTS,
@@ -41,6 +38,7 @@ from antislip.control.dhp_controller import (
     DHPSettings,
     initial_state,
 )
+from antislip.control.networks import N_HIDDEN, N_IN, N_OUT
 
 #: Names of the flat layout that the redesign retired (index constants of the old logs,
 #: the four loops that became one kernel); see ``docs/api/compat.md``.

@@ -1,21 +1,21 @@
-"""The DHP adaptive critic velocity controller as a Python object, and its weights files."""
+"""The DHP adaptive critic velocity controller as a Python object (either preset).
+
+Its settings are :mod:`antislip.control.dhp_settings`; its state is checked, and its weights
+files written and read, by :mod:`antislip.control.weights_file` (both re-exported here).
+"""
 
 from __future__ import annotations
 
-import hashlib
-import io
 import json
 import math
 import os
-import zipfile
-import zlib
-from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from antislip import _validate
+from antislip.control.baselines import PI_T, PI_TAU_MAX
 from antislip.control.dhp import (
     C_ALPHA,
     C_COV_MAX,
@@ -39,129 +39,63 @@ from antislip.control.dhp import (
     S_WV,
     dhp_step,
 )
-from antislip.control.networks import N_HIDDEN, N_IN, N_OUT, N_WEIGHTS
+from antislip.control.dhp_deploy import (
+    BASE_NONE,
+    BASE_PI,
+    BASE_TRACTION,
+    INPUTS_ERROR,
+    INPUTS_RAW,
+    N_DEPLOY_CONFIG,
+    N_DEPLOY_STATE,
+    P_BASE,
+    P_BASE_PARAMS,
+    P_GAIN_HI,
+    P_GAIN_LO,
+    P_INPUTS,
+    P_KC_V,
+    P_KC_W,
+    P_KE_V,
+    P_KE_W,
+    P_NORMALIZED,
+    P_RHO_U,
+    P_W_BOUND,
+    S_BASE,
+    S_FROZEN,
+    S_FROZEN_AT,
+    deploy_step,
+)
+from antislip.control.dhp_settings import (
+    CHOICES,
+    DEPLOY_FIELDS,
+    DEPLOY_SETTINGS,
+    MODELS,
+    PRESETS,
+    SETTING_RANGES,
+    DHPSettings,
+    base_designs,
+    state_size,
+)
+from antislip.control.networks import N_WEIGHTS, OFF_W2
+from antislip.control.traction import (
+    N_TRACTION_STATE,
+    traction_initial_state,
+)
 from antislip.control.vehicle_model import N_THETA, nominal_theta
+from antislip.control.weights_file import (
+    NETWORK_SHAPES,
+    STATE_BOUND,
+    WEIGHTS_FORMAT,
+    WEIGHTS_VERSION,
+    check_state,
+    checksum,
+    parse_weights,
+    read_bounded,
+    read_weights_bytes,
+)
 from antislip.errors import AntislipInputError
 from antislip.io import write_npz
 from antislip.model.params import VehicleParams
-
-WEIGHTS_FORMAT = "antislip-dhp-weights"
-#: Layer sizes (inputs, hidden, outputs) of the networks a weights file holds (eqs. 24-33).
-NETWORK_SHAPES = {
-    "action": [N_IN, N_HIDDEN, N_OUT],
-    "verification": [N_IN, N_HIDDEN, N_OUT],
-    "critic": [N_IN, N_HIDDEN, N_OUT],
-}
-WEIGHTS_VERSION = 1
-MODELS = {"fixed": MODEL_FIXED, "rls": MODEL_RLS}
-
-
-#: Allowed range of each numeric setting: (low, high, low end open, unit). The paper fixes
-#: none of these bounds; they are the widest ranges that keep the learning a computation of
-#: finite numbers: discount and forgetting in (0, 1] and [0.5, 1] (below 0.5 the RLS model
-#: forgets half of what it knows every step), utility weights and learning rates up to 1e6
-#: (far past where learning diverges: such a run ends "diverged at step k"), a torque limit
-#: up to 1 MN m (eq. 25; 30 N m in the paper; far past any robot's motor, so a run can still
-#: be driven to divergence on purpose), initial weights up to 10 (the hidden units saturate
-#: well below), RLS covariances up to 1e6 and 1e12.
-SETTING_RANGES: dict[str, tuple[float, float, bool, str]] = {
-    "sigma_v": (0.0, 1e6, True, "s^2/m^2"),
-    "sigma_omega": (0.0, 1e6, True, "s^2/rad^2"),
-    "gamma": (0.0, 1.0, True, ""),
-    "alpha": (0.0, 1e6, True, ""),
-    "eta": (0.0, 1e6, True, ""),
-    "torque_limit": (0.0, 1e6, True, "N m"),
-    "forgetting": (0.5, 1.0, False, ""),
-    "cov_init": (0.0, 1e6, True, ""),
-    "cov_max": (0.0, 1e12, True, ""),
-    "init_scale": (0.0, 10.0, False, ""),
-}
-#: Largest copy period (learning steps between critic refreshes, step 8 of Section 3.2).
-MAX_PERIOD = 10**9
-
-
-@dataclass(frozen=True)
-class DHPSettings:
-    """Settings of the adaptive critic controller (Section 3; defaults of Simulation 1).
-
-    Parameters
-    ----------
-    sigma_v, sigma_omega : float
-        Utility weights of eq. (22) [s^2/m^2, s^2/rad^2]; 0.25 each in Simulation 1.
-    gamma : float
-        Discount factor of eq. (23), in (0, 1]; 1 in Simulation 1.
-    alpha : float
-        Action-network learning rate of eq. (34). Not given in the paper: chosen by the study
-        in ``docs/learning-rates.md``.
-    eta : float
-        Verification-network learning rate of eq. (37); chosen by the same study.
-    copy_period : int
-        The critic copies the verification weights every ``copy_period`` learning steps
-        (5 in the paper, step 8).
-    torque_limit : float
-        Output gain of the action network, eq. (25) (30 N m): the largest torque it can give.
-    model : {"fixed", "rls"}
-        Vehicle model: the fixed nominal no-slip model, or the same model with on-line
-        recursive-least-squares parameter update (reading-decisions.md).
-    forgetting : float
-        RLS forgetting factor, in (0, 1].
-    cov_init, cov_max : float
-        Initial RLS covariance (times identity) and the cap on its trace.
-    init_scale : float
-        Initial weights are uniform in [-init_scale, init_scale] (0.1 in Simulation 1).
-    """
-
-    sigma_v: float = 0.25
-    sigma_omega: float = 0.25
-    gamma: float = 1.0
-    alpha: float = 0.1
-    eta: float = 0.003
-    copy_period: int = 5
-    torque_limit: float = 30.0
-    model: str = "fixed"
-    forgetting: float = 0.999
-    cov_init: float = 1e-3
-    cov_max: float = 1.0
-    init_scale: float = 0.1
-
-    def __post_init__(self) -> None:
-        for name, (lo, hi, lo_open, unit) in SETTING_RANGES.items():
-            value = _validate.in_range(
-                name, getattr(self, name), lo, hi, lo_open=lo_open, unit=unit
-            )
-            object.__setattr__(self, name, value)
-        object.__setattr__(
-            self, "copy_period", _validate.integer("copy_period", self.copy_period, 1, MAX_PERIOD)
-        )
-        if not isinstance(self.model, str) or self.model not in MODELS:
-            raise AntislipInputError(
-                f"model = {self.model!r} is not allowed; allowed: {', '.join(MODELS)}"
-            )
-
-    def packed(self) -> np.ndarray:
-        """The config vector :func:`antislip.control.dhp.dhp_step` takes."""
-        cfg = np.zeros(N_CONFIG)
-        cfg[C_SIGMA_V] = self.sigma_v
-        cfg[C_SIGMA_W] = self.sigma_omega
-        cfg[C_GAMMA] = self.gamma
-        cfg[C_ALPHA] = self.alpha
-        cfg[C_ETA] = self.eta
-        cfg[C_PERIOD] = self.copy_period
-        cfg[C_TAU_MAX] = self.torque_limit
-        cfg[C_MODEL] = MODELS[self.model]
-        cfg[C_FORGET] = self.forgetting
-        cfg[C_COV_MAX] = self.cov_max
-        return cfg
-
-    def to_dict(self) -> dict[str, Any]:
-        """All fields as a plain dict."""
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> DHPSettings:
-        """Build from a dict, rejecting unknown keys by name."""
-        _validate.only_known_keys("DHP setting", data, (f.name for f in fields(cls)))
-        return cls(**data)
+from antislip.names import DHP_DEPLOY_CODE
 
 
 def initial_state(settings: DHPSettings, params: VehicleParams, T: float, seed: int) -> np.ndarray:
@@ -169,10 +103,12 @@ def initial_state(settings: DHPSettings, params: VehicleParams, T: float, seed: 
 
     The action and verification weights are drawn from one ``np.random.Generator`` seeded
     with ``SeedSequence(seed)`` (action first); the critic starts as a copy of the
-    verification network (it is one, refreshed every ``copy_period`` steps).
+    verification network (it is one, refreshed every ``copy_period`` steps). A deploy
+    critic over a baseline starts with the action network's output weights and biases at
+    zero, so that it starts as its baseline.
     """
     rng = np.random.default_rng(np.random.SeedSequence(_validate.seed("seed", seed)))
-    st = np.zeros(N_STATE)
+    st = np.zeros(state_size(settings))
     s = settings.init_scale
     st[S_WA : S_WA + N_WEIGHTS] = rng.uniform(-s, s, N_WEIGHTS)
     st[S_WV : S_WV + N_WEIGHTS] = rng.uniform(-s, s, N_WEIGHTS)
@@ -181,14 +117,12 @@ def initial_state(settings: DHPSettings, params: VehicleParams, T: float, seed: 
     cov = np.zeros((2, N_THETA, N_THETA))
     cov[:] = np.eye(N_THETA) * settings.cov_init
     st[S_COV : S_COV + cov.size] = cov.ravel()
+    if settings.preset == "deploy":
+        pi, _ = base_designs(settings)
+        st[S_BASE : S_BASE + N_TRACTION_STATE] = traction_initial_state(pi.tau_max)
+        if settings.base != "none":  # a correction starts at none: the output layer at 0
+            st[S_WA + OFF_W2 : S_WA + N_WEIGHTS] = 0.0
     return st
-
-
-def _checksum(state: np.ndarray, meta: str) -> str:
-    h = hashlib.sha256()
-    h.update(np.ascontiguousarray(state, dtype="<f8").tobytes())
-    h.update(meta.encode())
-    return h.hexdigest()
 
 
 class DHPController:
@@ -224,12 +158,12 @@ class DHPController:
         self.params = params or VehicleParams()
         self.T = _validate.in_range("T", T, *_validate.T_RANGE, unit="s")
         self.seed = _validate.seed("seed", seed)
-        self._cfg = self.settings.packed()
+        self._cfg = self.settings.packed(self.params, self.T)
         self._diag = np.zeros(4)
         if state is None:
             self.state = initial_state(self.settings, self.params, self.T, self.seed)
         else:
-            self.state = check_state(state, "controller state")
+            self.state = check_state(state, "controller state", state_size(self.settings))
         self._state0 = self.state.copy()
 
     def reset(self) -> None:
@@ -239,18 +173,45 @@ class DHPController:
 
     # -- stepping ---------------------------------------------------------------------------
     def step(
-        self, v: float, omega: float, v_d: float, omega_d: float, learn: bool = True
+        self,
+        v: float,
+        omega: float,
+        v_d: float,
+        omega_d: float,
+        learn: bool = True,
+        wl: float = math.nan,
+        wr: float = math.nan,
     ) -> tuple[float, float]:
         """Torques (tau_l, tau_r) [N m] for measured (v, omega) and commanded (v_d, omega_d).
 
         With ``learn`` the networks (and the on-line model) are updated at this instant.
+        ``wl``, ``wr`` are the wheel encoders' spin speeds [rad/s]: read only by the deploy
+        preset with the traction-control baseline (:attr:`measures_wheels`), which needs them.
         """
         if not math.isfinite(v + omega + v_d + omega_d):
             raise AntislipInputError(
                 f"non-finite input: v={v}, omega={omega}, v_d={v_d}, omega_d={omega_d}"
             )
+        if self.settings.preset == "deploy":
+            if self.measures_wheels and not math.isfinite(wl + wr):
+                raise AntislipInputError(
+                    f"this controller reads the wheel encoders: wl={wl}, wr={wr} must be finite"
+                )
+            return deploy_step(
+                self.state, self._cfg, v, omega, v_d, omega_d, wl, wr, learn, self._diag
+            )
         tl, tr = dhp_step(self.state, self._cfg, v, omega, v_d, omega_d, learn, self._diag)
         return tl, tr
+
+    @property
+    def packed(self) -> np.ndarray:
+        """The config vector the compiled kernel takes (copy)."""
+        return self._cfg.copy()
+
+    @property
+    def measures_wheels(self) -> bool:
+        """Whether the controller reads the wheel encoders (deploy with traction control)."""
+        return self.settings.preset == "deploy" and self.settings.base == "traction"
 
     @property
     def utility(self) -> float:
@@ -295,7 +256,7 @@ class DHPController:
                 "vehicle": self.params.to_dict(),
                 "T": self.T,
                 "seed": self.seed,
-                "state_size": N_STATE,
+                "state_size": state_size(self.settings),
                 "network_shapes": NETWORK_SHAPES,
             },
             sort_keys=True,
@@ -311,7 +272,7 @@ class DHPController:
                 "version": np.array(WEIGHTS_VERSION),
                 "meta": np.array(meta),
                 "state": self.state,
-                "checksum": np.array(_checksum(self.state, meta)),
+                "checksum": np.array(checksum(self.state, meta)),
             },
         )
 
@@ -325,7 +286,8 @@ class DHPController:
         :class:`~antislip.errors.AntislipInputError` with one line for a missing, oversized,
         truncated, tampered, wrong-version, wrong-shape, out-of-range or wrong-vehicle file.
         """
-        ctrl = _parse_weights(_read_bounded(path), path)
+        got = parse_weights(read_bounded(path), path)
+        ctrl = cls(got.settings, got.vehicle, got.T, got.seed, state=got.state)
         if params is not None and params != ctrl.params:
             diff = [k for k, v in params.to_dict().items() if ctrl.params.to_dict()[k] != v]
             raise AntislipInputError(
@@ -334,182 +296,76 @@ class DHPController:
         return ctrl
 
 
-# -- weights files, read as hostile input ----------------------------------------------------------
-#: Largest weights file read [bytes]; a real one is about 7 kB (the state, 4-byte characters
-#: of the settings' JSON and the zip headers).
-MAX_WEIGHTS_BYTES = 256 * 1024
-#: Largest JSON settings text of a weights file [characters].
-MAX_META_CHARS = 16 * 1024
-#: Largest magnitude of a state entry: weights, model parameters and covariances of a run
-#: that has not diverged stay orders of magnitude below (covariances below cov_max <= 1e12).
-STATE_BOUND = 1e13
-#: The members of a weights file (np.savez, stored uncompressed) and the dtype kind of each.
-_MEMBERS = {"format": "U", "version": "i", "meta": "U", "state": "f", "checksum": "U"}
-_META_KEYS = ("T", "network_shapes", "seed", "settings", "state_size", "vehicle")
-
-
-def check_state(state: object, where: str) -> np.ndarray:
-    """A controller state vector as float64, or raise: shape, finite, in range, covariances.
-
-    Beyond shape and finiteness: every entry at most ``STATE_BOUND`` in magnitude, the step
-    counter an integer in [0, 2**53], each RLS covariance block symmetric positive
-    semi-definite (the kernel divides by ``forgetting + phi' P phi``, > 0 only then).
-    """
-    arr = _validate.finite_array(where, state)
-    if arr.shape != (N_STATE,):
-        raise AntislipInputError(f"{where} has shape {arr.shape}; expected ({N_STATE},)")
-    if np.max(np.abs(arr)) > STATE_BOUND:
-        raise AntislipInputError(f"{where} has an entry beyond +-{STATE_BOUND:g}")
-    k = arr[S_K]
-    if not (0.0 <= k <= 2.0**53 and k == math.floor(k)):
-        raise AntislipInputError(f"{where}: step counter {k!r} is not an integer in [0, 2**53]")
-    cov = arr[S_COV : S_COV + 2 * N_THETA * N_THETA].reshape(2, N_THETA, N_THETA)
-    tol = 1e-9 * max(float(np.max(np.abs(cov))), 1e-300)
-    asym = np.abs(cov - cov.transpose(0, 2, 1)).max()
-    if asym > tol or np.linalg.eigvalsh(cov).min() < -tol:
-        raise AntislipInputError(f"{where}: a model covariance is not positive semi-definite")
-    return arr.copy()
-
-
-def check_packed(cfg: np.ndarray, state: np.ndarray) -> None:
+def check_packed(cfg: np.ndarray, state: np.ndarray, code: int | None = None) -> None:
     """Raise unless ``cfg`` is a packing of valid :class:`DHPSettings` and ``state`` passes
-    :func:`check_state` (a copy period of 0 would divide by zero inside a kernel)."""
-    if cfg.shape != (N_CONFIG,) or cfg[C_MODEL] not in (MODEL_FIXED, MODEL_RLS):
-        raise AntislipInputError(f"DHP controller params: {N_CONFIG} packed settings needed")
+    :func:`check_state` (a copy period of 0 would divide by zero inside a kernel).
+
+    A config of ``N_DEPLOY_CONFIG`` entries is the deploy kernel's: its switches must hold
+    allowed values, its baseline a positive torque limit and sampling interval, and the state
+    must have ``N_DEPLOY_STATE`` entries. With ``code`` (the dispatch code) the config must
+    be the one that kernel reads: a kernel reading past the end of its arrays is not an error
+    numba catches.
+    """
+    deploy = cfg.shape == (N_DEPLOY_CONFIG,)
+    if not (deploy or cfg.shape == (N_CONFIG,)) or cfg[C_MODEL] not in (MODEL_FIXED, MODEL_RLS):
+        raise AntislipInputError(
+            f"DHP controller params: {N_CONFIG} (paper) or {N_DEPLOY_CONFIG} (deploy) packed "
+            "settings needed"
+        )
+    if code is not None and (code == DHP_DEPLOY_CODE) != deploy:
+        want = "deploy" if code == DHP_DEPLOY_CODE else "paper"
+        raise AntislipInputError(
+            f"DHP controller code {code} runs the {want} kernel; its params are packed for "
+            f"the {'deploy' if deploy else 'paper'} one"
+        )
     p, at = float(cfg[C_PERIOD]), {"torque_limit": C_TAU_MAX, "forgetting": C_FORGET}
     at.update(sigma_v=C_SIGMA_V, sigma_omega=C_SIGMA_W, gamma=C_GAMMA, alpha=C_ALPHA, eta=C_ETA)
     values: dict[str, Any] = {k: float(cfg[i]) for k, i in (*at.items(), ("cov_max", C_COV_MAX))}
+    if deploy:
+        scales = {"error_scale_v": P_KE_V, "error_scale_omega": P_KE_W}
+        scales.update(command_scale_v=P_KC_V, command_scale_omega=P_KC_W)
+        scales.update(torque_penalty=P_RHO_U, weight_bound=P_W_BOUND)
+        scales.update(gain_floor=P_GAIN_LO, gain_ceiling=P_GAIN_HI)
+        values.update({k: float(cfg[i]) for k, i in scales.items()})
+        values["preset"] = "deploy"
+        if cfg[P_INPUTS] not in (INPUTS_RAW, INPUTS_ERROR) or cfg[P_NORMALIZED] not in (0, 1):
+            raise AntislipInputError("DHP controller params: bad deploy switches")
+        if cfg[P_BASE] not in (BASE_NONE, BASE_PI, BASE_TRACTION):
+            raise AntislipInputError("DHP controller params: bad deploy baseline")
+        base = cfg[P_BASE_PARAMS:]
+        if not (base[PI_TAU_MAX] > 0.0 and base[PI_T] > 0.0 and np.all(base[:4] >= 0.0)):
+            raise AntislipInputError("DHP controller params: bad deploy baseline gains")
     DHPSettings(copy_period=int(p) if p.is_integer() else p, **values)  # type: ignore[arg-type]
-    check_state(state, "DHP controller state")
+    check_state(state, "DHP controller state", N_DEPLOY_STATE if deploy else N_STATE)
 
 
-def _read_bounded(path: str | os.PathLike[str]) -> bytes:
-    from antislip.io import read_regular_file
-
-    if not os.path.lexists(path):
-        raise AntislipInputError(f"{path}: no such file")
-    try:
-        return read_regular_file(path, limit=MAX_WEIGHTS_BYTES, what="weights")
-    except AntislipInputError as exc:
-        raise AntislipInputError(f"{path}: {exc}") from None
+def guard_metrics(ctrl: DHPController) -> dict[str, int | None]:
+    """``{"guard_tripped_at_step": k or None}`` for a deploy critic with a guard (the learning
+    step at which a weight passed ``weight_bound`` and the learning stopped); ``{}`` else."""
+    if ctrl.settings.preset != "deploy" or ctrl.settings.weight_bound == 0.0:
+        return {}
+    tripped = ctrl.state[S_FROZEN] != 0.0
+    return {"guard_tripped_at_step": int(ctrl.state[S_FROZEN_AT]) if tripped else None}
 
 
-def read_weights_bytes(path: str | os.PathLike[str]) -> bytes:
-    """The bytes of a weights file, read once (a regular file of at most
-    ``MAX_WEIGHTS_BYTES``) and checked whole as :meth:`DHPController.load` checks it.
-
-    Copy these bytes, not the file: what is copied is then what was checked.
-    """
-    data = _read_bounded(path)
-    _parse_weights(data, path)
-    return data
-
-
-def _members(data: bytes, where: object) -> dict[str, np.ndarray]:
-    """The arrays of a weights npz, every zip entry checked before anything is inflated."""
-    bad = f"{where}: not an antislip weights file"
-    try:
-        with zipfile.ZipFile(io.BytesIO(data)) as zf:
-            infos = zf.infolist()
-            names = [i.filename for i in infos]
-            want = sorted(f"{k}.npy" for k in _MEMBERS)
-            if sorted(names) != want:
-                odd = sorted(set(names) - set(want)) or sorted(set(want) - set(names)) or names
-                raise AntislipInputError(
-                    f"{bad} (zip members {_short(odd)}; expected exactly {', '.join(want)})"
-                )
-            for i in infos:
-                if i.compress_type != zipfile.ZIP_STORED or i.flag_bits & 0x1:
-                    raise AntislipInputError(f"{bad} ({i.filename} is compressed or encrypted)")
-                if i.file_size > MAX_WEIGHTS_BYTES or i.file_size != i.compress_size:
-                    raise AntislipInputError(f"{bad} ({i.filename}: {i.file_size} bytes)")
-            return {n[:-4]: _npy(zf.read(n), _MEMBERS[n[:-4]]) for n in names}
-    except AntislipInputError:
-        raise
-    except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, EOFError, ValueError, KeyError,
-            NotImplementedError, RuntimeError, SyntaxError, zlib.error) as exc:  # fmt: skip
-        raise AntislipInputError(
-            f"{where}: not a readable .npz file ({type(exc).__name__}: {_short(str(exc))})"
-        ) from None
-
-
-def _npy(raw: bytes, kind: str) -> np.ndarray:
-    """One ``.npy`` member: its header checked (dtype kind, size) before its data is read."""
-    fh = io.BytesIO(raw)
-    version = np.lib.format.read_magic(fh)
-    if version not in ((1, 0), (2, 0)):
-        raise ValueError(f"npy format version {version}")
-    fmt = np.lib.format
-    read = fmt.read_array_header_1_0 if version == (1, 0) else fmt.read_array_header_2_0
-    try:  # numpy parses the header (<= 1 kB) with tokenize and ast: any of their errors
-        shape, _, dtype = read(fh, max_header_size=1024)
-    except Exception as exc:  # noqa: BLE001 - an unparsable header of an untrusted file
-        raise ValueError(f"npy header: {type(exc).__name__}") from None
-    if dtype.hasobject or dtype.kind != kind or dtype.byteorder == ">" or len(shape) > 1:
-        raise ValueError(f"dtype {dtype.str}, shape {shape}: not a weights file entry")
-    if dtype.itemsize * math.prod(shape) != len(raw) - fh.tell():
-        raise ValueError(f"shape {shape} but {len(raw) - fh.tell()} data bytes")
-    return np.frombuffer(raw, dtype=dtype, offset=fh.tell()).reshape(shape).copy()
-
-
-def _no_constant(name: str) -> None:
-    raise ValueError(f"{name} is not a JSON number")
-
-
-def _parse_weights(data: bytes, where: object) -> DHPController:
-    """The controller a weights file describes, or one line on what is wrong with it."""
-    arrays = _members(data, where)
-    for key, arr in arrays.items():
-        if key != "state" and arr.shape != ():
-            raise AntislipInputError(
-                f"{where}: its {key} entry has shape {arr.shape}, not one value"
-            )
-    if arrays["state"].shape != (N_STATE,):
-        shape = arrays["state"].shape
-        raise AntislipInputError(f"{where}: weights state has shape {shape}; expected ({N_STATE},)")
-    if str(arrays["format"]) != WEIGHTS_FORMAT:
-        raise AntislipInputError(
-            f"{where}: not an antislip weights file (format {_short(str(arrays['format']))})"
-        )
-    if int(arrays["version"]) != WEIGHTS_VERSION:
-        raise AntislipInputError(
-            f"{where}: weights format version {int(arrays['version'])}; this antislip reads "
-            f"{WEIGHTS_VERSION}"
-        )
-    meta = str(arrays["meta"])
-    if len(meta) > MAX_META_CHARS:
-        raise AntislipInputError(
-            f"{where}: settings of {len(meta)} characters; at most {MAX_META_CHARS}"
-        )
-    if _checksum(arrays["state"], meta) != str(arrays["checksum"]):
-        raise AntislipInputError(
-            f"{where}: checksum mismatch: the weights file is corrupted or was edited"
-        )
-    state = check_state(arrays["state"], f"{where}: weights state")
-    try:
-        info = json.loads(meta, parse_constant=_no_constant)
-        if not isinstance(info, dict) or sorted(info) != sorted(_META_KEYS):
-            raise ValueError(f"entries {_short(sorted(info) if isinstance(info, dict) else info)}")
-        for part, rec in (("settings", DHPSettings()), ("vehicle", VehicleParams())):
-            # Every field a record always writes, and no key it does not know.
-            got, need = info[part], set(rec.to_dict())
-            if not isinstance(got, dict) or not need <= set(got) <= {f.name for f in fields(rec)}:
-                raise ValueError(f"{part} {_short(got)}: not the fields of its record")
-        settings = DHPSettings.from_dict(info["settings"])
-        vehicle = VehicleParams.from_dict(info["vehicle"])
-        _validate.integer("state_size", info["state_size"], N_STATE, N_STATE)
-        if info["network_shapes"] != NETWORK_SHAPES:
-            raise ValueError(
-                f"networks of shapes {_short(info['network_shapes'])}; this antislip has "
-                f"{NETWORK_SHAPES}"
-            )
-        return DHPController(settings, vehicle, info["T"], info["seed"], state=state)
-    except (ValueError, TypeError, RecursionError) as exc:  # AntislipInputError: a ValueError
-        raise AntislipInputError(
-            f"{where}: unreadable settings in weights file ({_short(str(exc), 200)})"
-        ) from None
-
-
-def _short(value: object, limit: int = 80) -> str:
-    text = repr(value) if not isinstance(value, str) else value.encode("unicode_escape").decode()
-    return text if len(text) <= limit else text[: limit - 3] + "..."
+__all__ = [
+    "CHOICES",
+    "DEPLOY_FIELDS",
+    "DEPLOY_SETTINGS",
+    "MODELS",
+    "NETWORK_SHAPES",
+    "PRESETS",
+    "SETTING_RANGES",
+    "STATE_BOUND",
+    "WEIGHTS_FORMAT",
+    "WEIGHTS_VERSION",
+    "DHPController",
+    "DHPSettings",
+    "check_packed",
+    "guard_metrics",
+    "check_state",
+    "checksum",
+    "initial_state",
+    "read_weights_bytes",
+    "state_size",
+]

@@ -1,0 +1,350 @@
+"""The adaptive critic's settings (Section 3), its two presets and their packing for the kernels.
+
+``paper`` is the controller of Section 3 as printed (:mod:`antislip.control.dhp`); ``deploy`` is
+the residual adaptive critic of :mod:`antislip.control.dhp_deploy`, beyond the paper
+(``docs/adaptive-critic.md``). :class:`DHPSettings` holds both; :meth:`DHPSettings.packed` gives
+the config vector of the preset's kernel.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import asdict, dataclass, fields
+from typing import Any
+
+import numpy as np
+
+from antislip import _validate
+from antislip.control.baselines import PIParams
+from antislip.control.dhp import (
+    C_ALPHA,
+    C_COV_MAX,
+    C_ETA,
+    C_FORGET,
+    C_GAMMA,
+    C_MODEL,
+    C_PERIOD,
+    C_SIGMA_V,
+    C_SIGMA_W,
+    C_TAU_MAX,
+    MODEL_FIXED,
+    MODEL_RLS,
+    N_CONFIG,
+    N_STATE,
+)
+from antislip.control.dhp_deploy import (
+    BASE_NONE,
+    BASE_PI,
+    BASE_TRACTION,
+    INPUTS_ERROR,
+    INPUTS_RAW,
+    N_DEPLOY_CONFIG,
+    N_DEPLOY_STATE,
+    P_BASE,
+    P_BASE_PARAMS,
+    P_GAIN_HI,
+    P_GAIN_LO,
+    P_INPUTS,
+    P_KC_V,
+    P_KC_W,
+    P_KE_V,
+    P_KE_W,
+    P_NORMALIZED,
+    P_RHO_U,
+    P_THETA0,
+    P_W_BOUND,
+)
+from antislip.control.traction import SlipLimiterParams, traction_packed
+from antislip.control.vehicle_model import N_THETA, nominal_theta
+from antislip.errors import AntislipInputError
+from antislip.model.params import VehicleParams
+
+MODELS = {"fixed": MODEL_FIXED, "rls": MODEL_RLS}
+
+
+#: Largest weight bound of the divergence guard (weights of a sound run stay far below).
+STATE_BOUND_WEIGHTS = 1e6
+#: Allowed range of each numeric setting: (low, high, low end open, unit). The paper fixes
+#: none of these bounds; they are the widest ranges that keep the learning a computation of
+#: finite numbers: discount and forgetting in (0, 1] and [0.5, 1] (below 0.5 the RLS model
+#: forgets half of what it knows every step), utility weights and learning rates up to 1e6
+#: (far past where learning diverges: such a run ends "diverged at step k"), a torque limit
+#: up to 1 MN m (eq. 25; 30 N m in the paper; far past any robot's motor, so a run can still
+#: be driven to divergence on purpose), initial weights up to 10 (the hidden units saturate
+#: well below), RLS covariances up to 1e6 and 1e12.
+SETTING_RANGES: dict[str, tuple[float, float, bool, str]] = {
+    "sigma_v": (0.0, 1e6, True, "s^2/m^2"),
+    "sigma_omega": (0.0, 1e6, True, "s^2/rad^2"),
+    "gamma": (0.0, 1.0, True, ""),
+    "alpha": (0.0, 1e6, True, ""),
+    "eta": (0.0, 1e6, True, ""),
+    "torque_limit": (0.0, 1e6, True, "N m"),
+    "forgetting": (0.5, 1.0, False, ""),
+    "cov_init": (0.0, 1e6, True, ""),
+    "cov_max": (0.0, 1e12, True, ""),
+    "init_scale": (0.0, 10.0, False, ""),
+    "error_scale_v": (0.0, 1e3, True, "s/m"),
+    "error_scale_omega": (0.0, 1e3, True, "s/rad"),
+    "command_scale_v": (0.0, 1e3, True, "s/m"),
+    "command_scale_omega": (0.0, 1e3, True, "s/rad"),
+    "torque_penalty": (0.0, 1e6, False, ""),
+    "weight_bound": (0.0, STATE_BOUND_WEIGHTS, False, ""),
+    "gain_floor": (0.0, 1.0, False, ""),
+    "gain_ceiling": (1.0, 1e3, False, ""),
+}
+#: The settings that name a choice, and their allowed values.
+CHOICES: dict[str, tuple[str, ...]] = {
+    "model": tuple(MODELS),
+    "preset": ("paper", "deploy"),
+    "inputs": ("raw", "error"),
+    "base": ("none", "pi", "traction"),
+    "base_design": ("paper", "tyre"),
+}
+PRESETS = CHOICES["preset"]
+#: The deploy kernel's switches (at their defaults, it computes the paper's step).
+DEPLOY_FIELDS = (
+    "inputs", "error_scale_v", "error_scale_omega", "command_scale_v", "command_scale_omega",
+    "base", "base_design", "torque_penalty", "normalized", "weight_bound", "gain_floor",
+    "gain_ceiling",
+)  # fmt: skip
+#: Steps of the deploy critic's pretraining on the excitation curriculum (300 s at T = 0.01 s;
+#: antislip.experiments.curriculum).
+DEPLOY_PRETRAIN_STEPS = 30_000
+#: The settings that give a controller's weights their meaning (what the networks read and
+#: how big their outputs are): a weights file must agree with the scenario on these.
+STRUCTURAL = (
+    "preset", "inputs", "error_scale_v", "error_scale_omega", "command_scale_v",
+    "command_scale_omega", "base", "base_design", "torque_limit",
+)  # fmt: skip
+#: The ``deploy`` preset (:meth:`DHPSettings.from_preset`), chosen by the procedure of
+#: docs/studies/adaptive_critic.py on the suite's design plant; docs/adaptive-critic.md.
+DEPLOY_SETTINGS: dict[str, Any] = {
+    "inputs": "error",
+    "error_scale_v": 2.0,
+    "error_scale_omega": 1.0,
+    "command_scale_v": 0.5,
+    "command_scale_omega": 0.5,
+    "base": "none",
+    "alpha": 0.1,
+    "eta": 0.01,
+    "torque_penalty": 0.0,
+    "normalized": True,
+    "weight_bound": 50.0,
+}
+#: Largest copy period (learning steps between critic refreshes, step 8 of Section 3.2).
+MAX_PERIOD = 10**9
+
+
+@dataclass(frozen=True)
+class DHPSettings:
+    """Settings of the adaptive critic controller (Section 3; defaults of Simulation 1).
+
+    Parameters
+    ----------
+    sigma_v, sigma_omega : float
+        Utility weights of eq. (22) [s^2/m^2, s^2/rad^2]; 0.25 each in Simulation 1.
+    gamma : float
+        Discount factor of eq. (23), in (0, 1]; 1 in Simulation 1.
+    alpha : float
+        Action-network learning rate of eq. (34). Not given in the paper: chosen by the study
+        in ``docs/learning-rates.md``.
+    eta : float
+        Verification-network learning rate of eq. (37); chosen by the same study.
+    copy_period : int
+        The critic copies the verification weights every ``copy_period`` learning steps
+        (5 in the paper, step 8).
+    torque_limit : float
+        Output gain of the action network, eq. (25) (30 N m): the largest torque it can give.
+    model : {"fixed", "rls"}
+        Vehicle model: the fixed nominal no-slip model, or the same model with on-line
+        recursive-least-squares parameter update (reading-decisions.md).
+    forgetting : float
+        RLS forgetting factor, in (0, 1].
+    cov_init, cov_max : float
+        Initial RLS covariance (times identity) and the cap on its trace.
+    init_scale : float
+        Initial weights are uniform in [-init_scale, init_scale] (0.1 in Simulation 1).
+    preset : {"paper", "deploy"}
+        ``paper``: the controller of Section 3 as printed (the reproduction's). ``deploy``:
+        the residual adaptive critic of :mod:`antislip.control.dhp_deploy`, beyond the paper
+        (``docs/adaptive-critic.md``); :meth:`from_preset` gives its documented settings.
+        The fields below are the deploy kernel's switches and must keep their defaults
+        under ``paper``.
+    inputs : {"raw", "error"}
+        What the networks read: the raw (v, omega, v_d, omega_d) of eq. (24), or error
+        coordinates ``(k_e (v_d - v), k_e' (omega_d - omega), k_c v_d, k_c' omega_d)``.
+    error_scale_v, error_scale_omega : float
+        k_e [s/m] and k_e' [s/rad] of the error coordinates.
+    command_scale_v, command_scale_omega : float
+        k_c [s/m] and k_c' [s/rad] of the command inputs.
+    base : {"none", "pi", "traction"}
+        The fixed controller the action network's output is added to: none (the network
+        gives the whole torque, as in the paper), the designed PI, or traction control (the
+        designed PI with its slip limiter; it reads the wheel encoders).
+    base_design : {"paper", "tyre"}
+        Which stored design the baseline takes: the one made on the paper's plant
+        (``DESIGNED_PI``) or on the ``tyre`` plant (``DESIGNED_TYRE_PI`` and
+        ``DESIGNED_SLIP_LIMITER``), :mod:`antislip.control.gains`.
+    torque_penalty : float
+        rho_u [1/(N m)^2 s^2-weighted like eq. (22)]: the utility gains ``rho_u (u_l^2 +
+        u_r^2)`` on the network's torques u.
+    normalized : bool
+        Divide every weight step by ``1 + |gradient|^2``.
+    weight_bound : float
+        Divergence guard: when a network weight passes it the learning stops and the
+        network's output is switched off (0: no guard).
+    gain_floor, gain_ceiling : float
+        With ``model = "rls"``: each identified input gain is held between these fractions
+        of its nominal value, sign kept (a projection; ``gain_floor = 0``: not held).
+    """
+
+    sigma_v: float = 0.25
+    sigma_omega: float = 0.25
+    gamma: float = 1.0
+    alpha: float = 0.1
+    eta: float = 0.003
+    copy_period: int = 5
+    torque_limit: float = 30.0
+    model: str = "fixed"
+    forgetting: float = 0.999
+    cov_init: float = 1e-3
+    cov_max: float = 1.0
+    init_scale: float = 0.1
+    preset: str = "paper"
+    inputs: str = "raw"
+    error_scale_v: float = 1.0
+    error_scale_omega: float = 1.0
+    command_scale_v: float = 1.0
+    command_scale_omega: float = 1.0
+    base: str = "none"
+    base_design: str = "paper"
+    torque_penalty: float = 0.0
+    normalized: bool = False
+    weight_bound: float = 0.0
+    gain_floor: float = 0.0
+    gain_ceiling: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name, (lo, hi, lo_open, unit) in SETTING_RANGES.items():
+            value = _validate.in_range(
+                name, getattr(self, name), lo, hi, lo_open=lo_open, unit=unit
+            )
+            object.__setattr__(self, name, value)
+        object.__setattr__(
+            self, "copy_period", _validate.integer("copy_period", self.copy_period, 1, MAX_PERIOD)
+        )
+        for name, allowed in CHOICES.items():
+            value = getattr(self, name)
+            if not isinstance(value, str) or value not in allowed:
+                raise AntislipInputError(
+                    f"{name} = {value!r} is not allowed; allowed: {', '.join(allowed)}"
+                )
+        if not isinstance(self.normalized, bool):
+            raise AntislipInputError(f"normalized = {self.normalized!r} must be true or false")
+        if self.preset == "paper":
+            moved = [
+                f.name
+                for f in fields(self)
+                if f.name in DEPLOY_FIELDS and getattr(self, f.name) != f.default
+            ]
+            if moved:
+                raise AntislipInputError(
+                    f"{', '.join(moved)}: a setting of the deploy critic; the paper preset "
+                    'keeps it at its default (set preset = "deploy")'
+                )
+
+    @classmethod
+    def from_preset(cls, name: str, variant: str = "tyre", **changes: Any) -> DHPSettings:
+        """The settings of preset ``name`` for a plant of slip ``variant``, with ``changes``.
+
+        ``"paper"`` is ``DHPSettings(**changes)``. ``"deploy"`` is the configuration chosen
+        by the procedure of ``docs/adaptive-critic.md`` (:data:`DEPLOY_SETTINGS`); ``variant``
+        picks the stored designs a baseline takes if ``changes`` ask for one (``base``): the
+        tyre plant's under ``tyre``, the paper plant's under ``paper`` and ``traction``.
+        """
+        if name not in PRESETS:
+            raise AntislipInputError(
+                f"preset = {name!r} is not allowed; allowed: {', '.join(PRESETS)}"
+            )
+        if name == "paper":
+            return cls(**{**changes, "preset": "paper"})
+        if variant not in ("paper", "traction", "tyre"):
+            raise AntislipInputError(f"variant = {variant!r} is not a slip variant")
+        design = {"base_design": "tyre" if variant == "tyre" else "paper"}
+        return cls(**{**DEPLOY_SETTINGS, **design, **changes, "preset": "deploy"})
+
+    def packed(self, vehicle: VehicleParams | None = None, T: float = 0.01) -> np.ndarray:
+        """The config vector the kernel of the preset takes.
+
+        ``paper``: :func:`antislip.control.dhp.dhp_step`'s ``N_CONFIG`` entries. ``deploy``:
+        :func:`antislip.control.dhp_deploy.deploy_step`'s, with the nominal model of
+        ``vehicle`` (Table 1 by default) at sampling interval ``T`` [s] and the baseline's
+        packed parameters last (traction control reads r and b of ``vehicle``).
+        """
+        if self.preset == "deploy":
+            return deploy_packed(self, self._paper_packed(), vehicle, T)
+        return self._paper_packed()
+
+    def _paper_packed(self) -> np.ndarray:
+        cfg = np.zeros(N_CONFIG)
+        cfg[C_SIGMA_V] = self.sigma_v
+        cfg[C_SIGMA_W] = self.sigma_omega
+        cfg[C_GAMMA] = self.gamma
+        cfg[C_ALPHA] = self.alpha
+        cfg[C_ETA] = self.eta
+        cfg[C_PERIOD] = self.copy_period
+        cfg[C_TAU_MAX] = self.torque_limit
+        cfg[C_MODEL] = MODELS[self.model]
+        cfg[C_FORGET] = self.forgetting
+        cfg[C_COV_MAX] = self.cov_max
+        return cfg
+
+    def to_dict(self) -> dict[str, Any]:
+        """All fields as a plain dict."""
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> DHPSettings:
+        """Build from a dict, rejecting unknown keys by name."""
+        _validate.only_known_keys("DHP setting", data, (f.name for f in fields(cls)))
+        return cls(**data)
+
+
+def state_size(settings: DHPSettings) -> int:
+    """Entries of the state vector of the preset's kernel."""
+    return N_DEPLOY_STATE if settings.preset == "deploy" else N_STATE
+
+
+def base_designs(settings: DHPSettings) -> tuple[PIParams, SlipLimiterParams]:
+    """The stored PI and slip-limiter designs the deploy kernel's baseline takes."""
+    from antislip.control.gains import DESIGNED_PI, DESIGNED_SLIP_LIMITER, DESIGNED_TYRE_PI
+
+    pi = DESIGNED_TYRE_PI if settings.base_design == "tyre" else DESIGNED_PI
+    return pi, DESIGNED_SLIP_LIMITER
+
+
+def deploy_packed(
+    settings: DHPSettings, paper: np.ndarray, vehicle: VehicleParams | None, T: float = 0.01
+) -> np.ndarray:
+    """The deploy kernel's config: the paper's entries ``paper``, the switches, the nominal
+    model of ``vehicle`` at sampling interval ``T`` [s] (the gain bounds' reference), the
+    baseline."""
+    cfg = np.zeros(N_DEPLOY_CONFIG)
+    cfg[:N_CONFIG] = paper
+    cfg[P_INPUTS] = INPUTS_ERROR if settings.inputs == "error" else INPUTS_RAW
+    cfg[P_KE_V] = settings.error_scale_v
+    cfg[P_KE_W] = settings.error_scale_omega
+    cfg[P_KC_V] = settings.command_scale_v
+    cfg[P_KC_W] = settings.command_scale_omega
+    cfg[P_RHO_U] = settings.torque_penalty
+    cfg[P_W_BOUND] = settings.weight_bound
+    cfg[P_NORMALIZED] = 1.0 if settings.normalized else 0.0
+    cfg[P_BASE] = {"none": BASE_NONE, "pi": BASE_PI, "traction": BASE_TRACTION}[settings.base]
+    cfg[P_GAIN_LO] = settings.gain_floor
+    cfg[P_GAIN_HI] = settings.gain_ceiling
+    vp = vehicle or VehicleParams()
+    cfg[P_THETA0 : P_THETA0 + 2 * N_THETA] = nominal_theta(vp, T).ravel()
+    pi, limiter = base_designs(settings)
+    base = traction_packed(dataclasses.replace(pi, T=T), limiter, vehicle)  # at the loop's T
+    cfg[P_BASE_PARAMS : P_BASE_PARAMS + base.shape[0]] = base
+    return cfg
