@@ -25,7 +25,12 @@ from hypothesis import strategies as st
 
 from antislip import _validate
 from antislip.app.cli import main
-from antislip.control.dhp_controller import SETTING_RANGES, DHPController, DHPSettings
+from antislip.control.dhp_controller import (
+    DEPLOY_FIELDS,
+    SETTING_RANGES,
+    DHPController,
+    DHPSettings,
+)
 from antislip.errors import AntislipInputError
 from antislip.experiments.batch import BatchRun, run_batch
 from antislip.experiments.learning import run_learning, simulation1, simulation1_commands
@@ -165,12 +170,27 @@ _ROADS = st.one_of(
         lambda t: AntiSlipField(t[0], (Rectangle(-1e9, 2.0, -1.0, 1.0, t[1]),), smoothing=t[2])
     ),
 )
-_SETTINGS = st.fixed_dictionaries(
-    {
-        n: (_log_uniform(lo, hi) if not lo_open else _log_uniform(max(lo, hi * 1e-12), hi))
-        for n, (lo, hi, lo_open, _) in SETTING_RANGES.items()
-    }
-).map(lambda kw: DHPSettings(model="rls", **kw))
+
+
+def _settings_of(names: list[str]) -> st.SearchStrategy[dict[str, float]]:
+    return st.fixed_dictionaries(
+        {
+            n: (_log_uniform(lo, hi) if not lo_open else _log_uniform(max(lo, hi * 1e-12), hi))
+            for n, (lo, hi, lo_open, _) in SETTING_RANGES.items()
+            if n in names
+        }
+    )
+
+
+# Both presets: the paper's settings, and the deploy kernel's with every numeric switch too.
+_SETTINGS = st.one_of(
+    _settings_of([n for n in SETTING_RANGES if n not in DEPLOY_FIELDS]).map(
+        lambda kw: DHPSettings(model="rls", **kw)
+    ),
+    _settings_of(list(SETTING_RANGES)).map(
+        lambda kw: DHPSettings(model="rls", preset="deploy", inputs="error", **kw)
+    ),
+)
 
 
 def _ends_ok_or_diverged(result: Any) -> None:
@@ -332,9 +352,8 @@ def test_a_hand_made_dhp_spec_is_checked_before_the_parallel_batch(
     good = dhp_controller()
     params = good.params.copy()
     params[getattr(dhp, index)] = value
-    spec = VelocityControllerSpec("dhp", good.code, params, good.state0)
-    with pytest.raises(AntislipInputError):
-        run_batch([BatchRun(spec, steps=10)])
+    with pytest.raises(AntislipInputError):  # the spec checks it (and a batch would again)
+        run_batch([BatchRun(VelocityControllerSpec("dhp", good.code, params, good.state0))])
 
 
 def test_a_hand_made_dhp_state_with_a_bad_covariance_is_refused() -> None:
@@ -344,6 +363,5 @@ def test_a_hand_made_dhp_state_with_a_bad_covariance_is_refused() -> None:
     good = dhp_controller()
     state = good.state0.copy()
     state[S_COV : S_COV + 16] = -np.eye(4).ravel()
-    spec = VelocityControllerSpec("dhp", good.code, good.params, state)
     with pytest.raises(AntislipInputError, match="positive semi-definite"):
-        BatchRun(spec, steps=10)
+        BatchRun(VelocityControllerSpec("dhp", good.code, good.params, state), steps=10)

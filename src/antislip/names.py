@@ -52,6 +52,10 @@ class Status(StrEnum):
 
 
 _VARIANT_CODES = {Variant.PAPER: 0, Variant.TRACTION: 1, Variant.TYRE: 2}
+#: Dispatch code of the adaptive critic's ``deploy`` preset (antislip.control.dhp_deploy): the
+#: controller is still ``dhp``, its kernel is another one.
+DHP_DEPLOY_CODE = 6
+
 _CONTROLLER_CODES = {
     Controller.DHP: 0,
     Controller.FUZZY: 1,

@@ -27,7 +27,7 @@ from antislip.control.baselines import (
     fuzzy_initial_state,
     pi_initial_state,
 )
-from antislip.control.dhp_controller import DHPController, DHPSettings, initial_state
+from antislip.control.dhp_controller import DHPController, DHPSettings, check_packed, initial_state
 from antislip.control.gains import (
     DESIGNED_FUZZY,
     DESIGNED_PI,
@@ -46,7 +46,7 @@ from antislip.control.traction import (
 )
 from antislip.errors import AntislipInputError
 from antislip.model.params import VehicleParams
-from antislip.names import Controller
+from antislip.names import DHP_DEPLOY_CODE, Controller
 
 
 @runtime_checkable
@@ -90,11 +90,13 @@ class VelocityControllerSpec:
     state0: np.ndarray
 
     def __post_init__(self) -> None:
-        codes = sorted(c.code for c in Controller)
+        codes = sorted([*(c.code for c in Controller), DHP_DEPLOY_CODE])
         if self.code not in codes:
             raise AntislipInputError(f"controller code = {self.code!r} is not one of {codes}")
         object.__setattr__(self, "params", _validate.finite_array("controller params", self.params))
         object.__setattr__(self, "state0", _validate.finite_array("controller state", self.state0))
+        if self.code in (Controller.DHP.code, DHP_DEPLOY_CODE):  # a kernel must fit its arrays
+            check_packed(self.params, self.state0, self.code)
 
 
 def fuzzy_controller(params: FuzzyVelocityParams | None = None) -> VelocityControllerSpec:
@@ -144,8 +146,14 @@ def oracle_controller(
 def dhp_controller_spec(controller: DHPController) -> VelocityControllerSpec:
     """Spec of the adaptive critic starting from ``controller``'s weights (copied)."""
     return VelocityControllerSpec(
-        "dhp", Controller.DHP.code, controller.settings.packed(), controller.state.copy()
+        "dhp", dhp_code(controller.settings), controller.packed, controller.state.copy()
     )
+
+
+def dhp_code(settings: DHPSettings) -> int:
+    """The dispatch code of the preset's kernel (``paper``: the controller's, ``deploy``:
+    :data:`antislip.names.DHP_DEPLOY_CODE`)."""
+    return DHP_DEPLOY_CODE if settings.preset == "deploy" else Controller.DHP.code
 
 
 def dhp_controller(
@@ -156,11 +164,9 @@ def dhp_controller(
 ) -> VelocityControllerSpec:
     """Spec of a fresh DHP controller: weights from ``seed`` (as :class:`DHPController`)."""
     st = settings or DHPSettings()
+    vehicle = params or VehicleParams()
     return VelocityControllerSpec(
-        "dhp",
-        Controller.DHP.code,
-        st.packed(),
-        initial_state(st, params or VehicleParams(), T, seed),
+        "dhp", dhp_code(st), st.packed(vehicle, T), initial_state(st, vehicle, T, seed)
     )
 
 

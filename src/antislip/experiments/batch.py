@@ -47,7 +47,7 @@ from antislip.loops.runner import batch_noise, initial_plant_state, pad_rows
 from antislip.loops.step import STATUS_OK
 from antislip.model.integrate import MAX_STATE
 from antislip.model.plant import PlantConfig
-from antislip.names import Controller
+from antislip.names import DHP_DEPLOY_CODE, Controller
 from antislip.result import RunResult, status_of
 
 TASKS = ("simulation1", "tracking")
@@ -111,8 +111,8 @@ class BatchRun:
         for name, cls in kinds.items():
             if not isinstance(getattr(self, name), cls):
                 raise AntislipInputError(f"{name} must be a {cls.__name__}")
-        if self.controller.code == Controller.DHP.code:  # hand-made specs are checked too
-            check_packed(self.controller.params, self.controller.state0)
+        if self.controller.code in (Controller.DHP.code, DHP_DEPLOY_CODE):  # hand-made too
+            check_packed(self.controller.params, self.controller.state0, self.controller.code)
         if self.steps is not None:
             _validate.integer("steps", self.steps, 1, _validate.MAX_RUN_STEPS)
         _validate.in_range("T", self.plant.T, *_validate.T_RANGE, unit="s")

@@ -86,11 +86,11 @@ from antislip.loops.log import (
 )  # fmt: skip
 from antislip.loops.step import (
     STATUS_OK,
-    VC_DHP,
     apply_torques,
     distance_to_path,
     diverged,
     grips_at,
+    is_dhp,
     measures_wheels,
     plant_params_at,
     velocity_command,
@@ -223,7 +223,7 @@ def run_loop(
     )
     start_summary(sm, follow, ref.shape[0])
     diag = np.zeros(N_DIAG)
-    settle = out.settle and code == VC_DHP
+    settle = out.settle and is_dhp(code)
     # Settling of the action weights, on line: a ring of the last `rows + 1` samples; a
     # window is judged when its last sample arrives (as weights_settled_step on a log).
     rows = max(1, SETTLE_WINDOW // dec)

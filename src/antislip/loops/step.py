@@ -12,7 +12,9 @@ Velocity controllers are picked by an integer code in :func:`velocity_command`:
 * ``VC_PYTHON = 3``: a controller written in Python, called back (:func:`python_controller`);
 * ``VC_TRACTION = 4``: traction control (the PI loop with a slip limiter), and
   ``VC_ORACLE = 5``: the oracle told the true grip (not a controller a robot could field), both
-  in :mod:`antislip.control.traction`.
+  in :mod:`antislip.control.traction`;
+* ``VC_DHP_DEPLOY = 6``: the adaptive critic's ``deploy`` preset,
+  :func:`antislip.control.dhp_deploy.deploy_step` (the controller is ``dhp``).
 
 Each has the signature ``(v, omega, v_d, omega_d, state, params, ...) -> (tau_l, tau_r)``
 with ``state`` a float64 array it may change in place (integrators, network weights).
@@ -38,6 +40,7 @@ from numba import njit, objmode
 from antislip import _validate
 from antislip.control.baselines import fuzzy_velocity_control, pi_velocity_control
 from antislip.control.dhp import S_WA, S_WV, dhp_step
+from antislip.control.dhp_deploy import deploy_measures_wheels, deploy_step
 from antislip.control.fuzzy import RuleBaseArrays
 from antislip.control.networks import N_WEIGHTS
 from antislip.control.path import distance_to_path as path_distance
@@ -48,7 +51,7 @@ from antislip.model.integrate import OMEGA_BOUND as OMEGA_BOUND  # re-exported
 from antislip.model.integrate import V_BOUND as V_BOUND  # re-exported
 from antislip.model.integrate import plant_step, state_diverged
 from antislip.model.roads import FieldArrays
-from antislip.names import Controller
+from antislip.names import DHP_DEPLOY_CODE, Controller
 
 VC_DHP, VC_FUZZY, VC_PI = Controller.DHP.code, Controller.FUZZY.code, Controller.PI.code
 #: Controller name -> dispatch code (the names are :class:`antislip.names.Controller`'s).
@@ -58,6 +61,8 @@ CONTROLLER_CODES: dict[str, int] = {c.value: c.code for c in Controller}
 VC_PYTHON = 3
 #: Traction control and the oracle (:mod:`antislip.control.traction`); both measure wheels.
 VC_TRACTION, VC_ORACLE = Controller.TRACTION.code, Controller.ORACLE.code
+#: The adaptive critic's deploy preset (:mod:`antislip.control.dhp_deploy`).
+VC_DHP_DEPLOY = DHP_DEPLOY_CODE
 
 #: The Python controllers of the runs in progress, by handle (see python_controller).
 _PYTHON_CONTROLLERS: dict[int, Any] = {}
@@ -109,6 +114,8 @@ def velocity_command(
         return traction_velocity_control(v, omega, v_d, omega_d, wl, wr, state, params)
     if code == VC_ORACLE:
         return oracle_velocity_control(v, omega, v_d, omega_d, wl, wr, g_l, g_r, state, params)
+    if code == VC_DHP_DEPLOY:
+        return deploy_step(state, params, v, omega, v_d, omega_d, wl, wr, learn, diag)
     raise ValueError("unknown velocity controller code")
 
 
@@ -121,6 +128,8 @@ def measures_wheels(code: int, params: np.ndarray) -> bool:
     """
     if code == VC_TRACTION or code == VC_ORACLE:
         return True
+    if code == VC_DHP_DEPLOY:
+        return deploy_measures_wheels(params)
     return code == VC_PYTHON and params.shape[0] > 1 and params[1] != 0.0
 
 
@@ -221,11 +230,18 @@ def plant_params_at(t: float, faults: np.ndarray, p: np.ndarray, p_lost: np.ndar
 
 
 @njit(cache=True)
+def is_dhp(code: int) -> bool:
+    """Whether ``code`` runs an adaptive critic kernel (either preset): its weights are logged,
+    checked for divergence and judged for settling."""
+    return code == VC_DHP or code == VC_DHP_DEPLOY
+
+
+@njit(cache=True)
 def diverged(s: np.ndarray, variant: int, code: int, cstate: np.ndarray) -> bool:
     """Whether the plant state (or, for the adaptive critic, its weights) has blown up."""
     if state_diverged(s, variant):
         return True
-    if code == VC_DHP:
+    if is_dhp(code):
         for i in range(S_WA, S_WV + N_WEIGHTS):
             if not np.isfinite(cstate[i]):
                 return True
