@@ -28,7 +28,15 @@ from antislip.experiments.suite import (
 )
 from antislip.experiments.suite_design import stored_designs, suite_entries
 from antislip.experiments.suite_metrics import METRICS, recovery_time, run_metrics, surface_changes
-from antislip.experiments.suite_report import failures, leaderboard_csv, suite_markdown
+from antislip.experiments.suite_report import (
+    PRIMARY,
+    aggregate,
+    aggregate_ranks,
+    failures,
+    leaderboard_csv,
+    suite_markdown,
+    targets,
+)
 from antislip.io import read_npz
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "suite"
@@ -211,3 +219,45 @@ def test_a_scenario_file_run_alone_is_the_suites_first_member(tmp_path: Path) ->
     # the second seed starts off the path and sees other noise
     offsets, _ = seed_draws(0, 2)[1]
     assert np.all(offsets != 0.0)
+
+
+def test_aggregate_rank_averages_the_scenario_ranks() -> None:
+    rng = np.random.default_rng(4)
+    values = rng.uniform(1.0, 2.0, (2, 3, 4, len(METRICS)))
+    p = list(METRICS).index(PRIMARY)
+    values[0, 0, :, p] = 0.5  # a wins s1 ...
+    values[1, 1, :, p] = 0.5  # ... b wins s2
+    values[1, 0, :, p] = 3.0  # and a is last there
+    res = _result(values, np.full((2, 3, 4), -1))
+    agg = aggregate_ranks(res)
+    assert agg[0] == 1.5 and agg[1] == 1.5 and np.isnan(agg[2])  # c is the unranked bound
+    text = "\n".join(aggregate(res))
+    assert "| a | 1.50 | s1 |" in text and "| b | 1.50 | s2 |" in text and "| c |" not in text
+
+
+def test_targets_say_met_or_missed_and_by_how_much() -> None:
+    spec = pi_controller()
+    m = {k: i for i, k in enumerate(METRICS)}
+    values = np.ones((2, 2, 3, len(METRICS)))
+    values[0, 0, :, m[PRIMARY]] = 0.09  # ice-turn: pi 0.09 m
+    values[0, 1, :, m[PRIMARY]] = 0.04  # dhp-deploy 0.04 m: 0.44 of pi's, missed by 33 %
+    values[:, 1, :, m["recovery_time"]] = 0.2
+    values[:, 1, :, m["time_spinning"]] = 0.5
+    values[1, 1, :, m["end_error"]] = 0.01
+    values[1, 1, :, m[PRIMARY]] = 0.5  # and better than pi on paper-road1
+    res = SuiteResult(
+        scenarios=("ice-turn", "paper-road1"),
+        controllers=("pi", "dhp-deploy"),
+        metrics=tuple(METRICS),
+        values=values,
+        status=np.full((2, 2, 3), -1),
+        seeds=3,
+        entries=(SuiteEntry("pi", spec, "p"), SuiteEntry("dhp-deploy", spec, "d")),
+    )
+    text = "\n".join(targets(res))
+    assert "First on the aggregate rank: met" in text
+    assert "0.44 of the best fixed-gain baseline's (pi, 0.09 m)" in text
+    assert "missed by 33%" in text and "(target 0.5 s: met)" in text
+    assert "spinning 0.5 s (target 0.3 s: missed)" in text
+    assert "at most 0.01 m (target 0.05 m: met)" in text
+    assert "## The targets of `dhp-deploy`" in suite_markdown(res)

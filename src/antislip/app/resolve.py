@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from antislip._validate import RHO_MIN
+from antislip.app.dhp_table import dhp_settings, weights_file
 from antislip.app.inputs import apply_overrides, read_command_csv, read_scenario_file
 from antislip.app.schema import (
     ALL_SECTIONS,
@@ -51,7 +52,6 @@ from antislip.app.validation import (
     all_numbers,
     bad,
     field_names,
-    number,
     path_in,
     record,
     suggest,
@@ -64,7 +64,7 @@ from antislip.app.validation import (
     to_vertices,
 )
 from antislip.control.baselines import FuzzyVelocityParams, PIParams
-from antislip.control.dhp_controller import DHPController, DHPSettings
+from antislip.control.dhp_controller import DHPSettings
 from antislip.control.gains import (
     DESIGNED_FUZZY,
     DESIGNED_PI,
@@ -74,6 +74,7 @@ from antislip.control.gains import (
 from antislip.control.path import PathParams
 from antislip.control.posture import PostureParams
 from antislip.errors import AntislipInputError
+from antislip.experiments.curriculum import DEPLOY_PRETRAIN_STEPS
 from antislip.loops.faults import NO_FAULTS, WHEELS, Faults
 from antislip.model.params import VARIANTS, VehicleParams
 from antislip.model.plant import PlantConfig
@@ -233,7 +234,7 @@ def _montecarlo(t: Table, base: Path) -> MonteCarloSpec:
         raise bad(t.key("rho_range"), list(rho), "must lie in (0, 1]")
     # Monte Carlo studies run the Table-1 robot at T = 0.01 s (PlantConfig's defaults).
     plant = PlantConfig()
-    weights = _weights_file(t, base, plant.params, plant.T)
+    weights = weights_file(t, base, plant.params, plant.T)
     return MonteCarloSpec(
         study=t.get("study", lambda k, v: to_str(k, v, STUDIES), d.study),
         runs=t.get("runs", lambda k, v: to_int(k, v, 1, 1_000_000), d.runs),
@@ -395,30 +396,6 @@ def _learn(t: Table, base: Path, T: float) -> LearnSpec:
     return LearnSpec(steps, decimation, commands)
 
 
-_DHP_CONVS: dict[str, Callable[[str, Any], Any]] = {
-    **{n: number for n in field_names(DHPSettings)},
-    "copy_period": lambda k, v: to_int(k, v, 1),
-    "model": to_str,
-}
-
-
-def _weights_file(t: Table, base: Path, vehicle: VehicleParams, T: float) -> str | None:
-    """The table's ``weights`` path, checked now: readable, same vehicle, same T."""
-    weights: str | None = t.get("weights", lambda k, v: path_in(base, k, v), None)
-    if weights is not None:
-        try:
-            loaded = DHPController.load(weights, params=vehicle)
-        except AntislipInputError as exc:
-            raise bad(t.key("weights"), t.data["weights"], str(exc)) from None
-        if loaded.T != T:
-            raise bad(
-                t.key("weights"),
-                t.data["weights"],
-                f"learned with T = {loaded.T:g} s; this scenario samples at T = {T:g} s",
-            )
-    return weights
-
-
 def _controller(
     top: Table, kind: str, base: Path, vehicle: VehicleParams, T: float, variant: str
 ) -> ControllerSpec:
@@ -429,7 +406,7 @@ def _controller(
         if kind != "reproduce"
         else default_name
     )
-    dhp = record(t.sub("dhp", field_names(DHPSettings)), DHPSettings, DHPSettings(), _DHP_CONVS)
+    dhp = dhp_settings(t.sub("dhp", field_names(DHPSettings)), variant)
     # The baselines' defaults are the designs for the plant they drive (traction control and
     # the oracle exist for the tyre plant): docs/baselines.md.
     tyre = variant == "tyre" or name in ("traction", "oracle")
@@ -439,8 +416,14 @@ def _controller(
     pi = record(t.sub("pi", pi_names), PIParams, pi_d, all_numbers(PIParams))
     fz_t = t.sub("fuzzy", field_names(FuzzyVelocityParams))
     fuzzy = record(fz_t, FuzzyVelocityParams, fz_d, all_numbers(FuzzyVelocityParams))
-    weights = _weights_file(t, base, vehicle, T)
-    pre_default = DEFAULT_PRETRAIN_STEPS if weights is None else 0
+    weights = weights_file(t, base, vehicle, T, dhp)
+    if name != "dhp" and t.has("dhp") and dhp.preset != "paper":
+        raise AntislipInputError(
+            f"controller.dhp.preset = {dhp.preset!r} (--preset) sets the adaptive critic; this "
+            f"scenario's controller is {name!r}"
+        )
+    steps = DEPLOY_PRETRAIN_STEPS if dhp.preset == "deploy" else DEFAULT_PRETRAIN_STEPS
+    pre_default = steps if weights is None else 0
     pretrain = t.get("pretrain_steps", lambda k, v: to_int(k, v, 0, MAX_STEPS), pre_default)
     if pretrain > 0 and weights is not None:
         raise AntislipInputError("controller.pretrain_steps and controller.weights: give only one")

@@ -319,6 +319,7 @@ def render_report(metrics: dict[str, Any]) -> str:
                     f" {_fmt(s.get('end_error'))} | {_fmt(_from_road1(m, rd, 'time_aligned'))} |"
                     f" {_fmt(s['max_path_deviation'])} |"
                 )
+    lines += deploy_section(metrics)
     lines += ["", "## Road 2 segments (Simulation 3)", ""]
     lines += [
         "| variant | controller | (rho_l, rho_r) | t [s] | rms v | rms omega | adaptation steps"
@@ -345,3 +346,37 @@ def render_report(metrics: dict[str, Any]) -> str:
         "",
     ]
     return "\n".join(lines)
+
+
+def deploy_section(metrics: dict[str, Any]) -> list[str]:
+    """The paper's critic and the deploy critic side by side on the three roads (if run)."""
+    deploy = metrics.get("deploy")
+    if not deploy:
+        return []
+    lines = [
+        "",
+        "## The paper's adaptive critic and the deploy critic, side by side",
+        "",
+        "Beyond the paper: the deploy preset (docs/adaptive-critic.md): the same networks and"
+        " updates with error-coordinate inputs, normalised steps and a divergence guard,"
+        " pretrained on the excitation curriculum on the no-slip road instead of Simulation 1."
+        " The paper's critic (`dhp`) is the one above; both go on learning while they drive.",
+        "",
+        "| variant | road | dhp: end error [m] | deploy: end error [m] | dhp: rms v [m/s]"
+        " | deploy: rms v [m/s] | dhp: max to extended path [m] | deploy: max to extended"
+        " path [m] |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for variant, d in deploy.items():
+        paper = metrics["simulation2"].get(variant, {}).get("dhp", {}).get("roads", {})
+        if not d["roads"]:
+            lines.append(f"| {variant} | all | deploy pretraining {d['pretraining']} |||||")
+            continue
+        for rd, s in d["roads"].items():
+            p = paper.get(rd, {})
+            lines.append(
+                f"| {variant} | {rd} | {_fmt(p.get('end_error'))} | {_fmt(s['end_error'])} |"
+                f" {_fmt(p.get('rms_v_error'))} | {_fmt(s['rms_v_error'])} |"
+                f" {_fmt(p.get('max_path_deviation'))} | {_fmt(s['max_path_deviation'])} |"
+            )
+    return lines

@@ -142,6 +142,43 @@ def run_simulation2(
     return out
 
 
+def run_deploy(cfg: ReproduceConfig, progress: Callable[[str], None]) -> dict[str, dict[str, Any]]:
+    """The deploy critic (docs/adaptive-critic.md) beside the paper's: per variant, pretrained
+    on the excitation curriculum (seed ``cfg.seed``) on the no-slip road, then on each road.
+
+    Returns variant -> {"pretraining": status text, "runs": road -> RunResult}.
+    """
+    from antislip.experiments.curriculum import DEPLOY_PRETRAIN_STEPS, pretrained_deploy
+
+    out: dict[str, dict[str, Any]] = {}
+    for variant in cfg.variants:
+        progress(f"deploy critic: pretraining on the {variant} variant, then the three roads")
+        st = DHPSettings.from_preset("deploy", variant)
+        base = PlantConfig(params=cfg.params)
+        ctrl, run = pretrained_deploy(st, base, variant, DEPLOY_PRETRAIN_STEPS, cfg.seed)
+        runs: dict[str, RunResult] = {}
+        if run.status == "ok":
+            spec = dhp_controller_spec(ctrl)
+            for rd in ROADS:
+                plant = PlantConfig(params=cfg.params, variant=variant, road=road(rd))
+                runs[rd] = track(spec, TrackingConfig(plant=plant))
+        out[variant] = {"pretraining": run.status_text, "runs": runs}
+    return out
+
+
+def deploy_metrics(deploy: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """metrics.json's ``deploy`` entry: per variant, the pretraining's status and each road's
+    :func:`~antislip.experiments.metrics.tracking_summary`."""
+    return {
+        variant: {
+            "preset": DHPSettings.from_preset("deploy", variant).to_dict(),
+            "pretraining": d["pretraining"],
+            "roads": {rd: tracking_summary(r) for rd, r in d["runs"].items()},
+        }
+        for variant, d in deploy.items()
+    }
+
+
 def collect_metrics(
     sim1: RunResult | None,
     sim2: dict[str, dict[str, dict[str, RunResult]]],
@@ -399,6 +436,8 @@ def reproduce(
             ctrl = None
         sim2 = run_simulation2(ctrl, cfg, say)
         metrics = collect_metrics(sim1, sim2, cfg, weights_sha256=sha)
+        if "dhp" in cfg.controllers:
+            metrics["deploy"] = deploy_metrics(run_deploy(cfg, say))
         say("writing figures")
         _figures(sim1, sim2, stage)
         write_json(stage / "metrics.json", metrics)

@@ -15,8 +15,11 @@ scenario:
   :func:`~antislip.experiments.baseline_design.design_slip_limiter`;
 * ``oracle``: the designed PI with each wheel's torque capped below what the surface under
   it can carry (told the true grip and the loads: not a controller a robot could field);
-* ``dhp``: the paper's adaptive critic after Simulation 1 (10 000 steps, seed 0) learned on
-  the suite's plant, learning on while it drives (the paper's Simulation 2).
+* ``dhp-paper``: the paper's adaptive critic after Simulation 1 (10 000 steps, seed 0)
+  learned on the suite's plant, learning on while it drives (the paper's Simulation 2);
+* ``dhp-deploy``: the deploy preset (docs/adaptive-critic.md) after 30 000 steps of the
+  excitation curriculum (:mod:`antislip.experiments.curriculum`, seed 0) on the suite's plant
+  through the suite's sensor noise, learning on.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from antislip.control.baselines import FuzzyVelocityParams, PIParams
+from antislip.control.dhp_controller import DHPSettings
 from antislip.control.gains import DESIGNED_SLIP_LIMITER, DESIGNED_TYRE_FUZZY, DESIGNED_TYRE_PI
 from antislip.control.spec import (
     dhp_controller_spec,
@@ -36,17 +40,29 @@ from antislip.control.spec import (
 from antislip.control.traction import SlipLimiterParams
 from antislip.errors import AntislipInputError
 from antislip.experiments import baseline_design as bd
+from antislip.experiments.curriculum import DEPLOY_PRETRAIN_STEPS, pretrained_deploy
 from antislip.experiments.learning import simulation1
-from antislip.experiments.suite import SuiteEntry
+from antislip.experiments.suite import NOISE, SuiteEntry
+from antislip.loops.faults import Faults
 from antislip.model.params import VehicleParams
 from antislip.model.plant import PlantConfig
 from antislip.model.roads import surface_field
 
 #: The suite's controllers, in table order.
-SUITE_CONTROLLERS: tuple[str, ...] = ("pi", "fuzzy", "traction", "dhp", "oracle")
+SUITE_CONTROLLERS: tuple[str, ...] = (
+    "pi",
+    "fuzzy",
+    "traction",
+    "dhp-paper",
+    "dhp-deploy",
+    "oracle",
+)
 #: Simulation 1's length and seed for the adaptive critic's pretraining.
 PRETRAIN_STEPS = 10_000
 PRETRAIN_SEED = 0
+#: It pretrains through the robot's sensors: the suite's sensor noise, from this seed (a
+#: stream of its own, not one of the suite's seeds).
+DEPLOY_NOISE_SEED = 100
 
 
 def suite_plant(params: VehicleParams | None = None) -> PlantConfig:
@@ -165,18 +181,43 @@ def suite_entries(
                     per_vehicle=lambda v: oracle_controller(None, designs.pi, v),
                 )
             )
-        elif name == "dhp":
+        elif name == "dhp-deploy":
+            say("pretraining the deploy adaptive critic (excitation curriculum, tyre plant)")
+            st = DHPSettings.from_preset("deploy", "tyre")
+            noisy = Faults(
+                noise_v=NOISE[0], noise_omega=NOISE[1], noise_wheel=NOISE[2],
+                noise_seed=DEPLOY_NOISE_SEED,
+            )  # fmt: skip
+            ctrl, run = pretrained_deploy(
+                st, pc, "tyre", DEPLOY_PRETRAIN_STEPS, PRETRAIN_SEED, noisy
+            )
+            if run.status != "ok":
+                notes.append(f"dhp-deploy: left out, its pretraining {run.status_text}")
+                continue
+            out.append(
+                SuiteEntry(
+                    "dhp-deploy",
+                    dhp_controller_spec(ctrl),
+                    "the deploy adaptive critic (error-coordinate inputs, normalised "
+                    "steps, a divergence guard; docs/adaptive-critic.md) after the "
+                    "excitation curriculum "
+                    f"({DEPLOY_PRETRAIN_STEPS} steps, seed {PRETRAIN_SEED}) on the tyre plant, "
+                    "dry asphalt, through the suite's sensor noise; it goes on learning while "
+                    "it drives.",
+                )
+            )
+        elif name == "dhp-paper":
             say("pretraining the adaptive critic (Simulation 1 on the tyre plant)")
             ctrl, run = simulation1(PRETRAIN_SEED, PRETRAIN_STEPS, plant=pc)
             if run.status != "ok":
                 notes.append(
-                    f"dhp: left out, its Simulation 1 on the tyre plant diverged at step "
+                    f"dhp-paper: left out, its Simulation 1 on the tyre plant diverged at step "
                     f"{run.diverged_at}"
                 )
                 continue
             out.append(
                 SuiteEntry(
-                    "dhp",
+                    "dhp-paper",
                     dhp_controller_spec(ctrl),
                     f"the paper's adaptive critic after Simulation 1 ({PRETRAIN_STEPS} steps, "
                     f"seed {PRETRAIN_SEED}) on the tyre plant, dry asphalt; it goes on "

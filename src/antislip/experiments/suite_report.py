@@ -184,8 +184,92 @@ def suite_markdown(
             rk = "bound" if result.entries[j].upper_bound else f"{int(r)}"
             out.append(f"| {ctl} | " + " | ".join(cells) + f" | {rk} | {int(div[i, j])} |")
         out += ["", f"Verdict: {_verdict(result, i)}", ""]
+    out += ["## Aggregate rank", "", *aggregate(result), ""]
+    if TARGETED in result.controllers:
+        out += [f"## The targets of `{TARGETED}`", "", *targets(result), ""]
     out += ["## Where each controller does worst", "", *failures(result), ""]
     return "\n".join(out)
+
+
+#: The controller the planners set targets for (docs/adaptive-critic.md), the fixed-gain
+#: baselines it is held against, and the scenarios with ice or a change of surface.
+TARGETED = "dhp-deploy"
+FIXED_GAIN = ("pi", "fuzzy", "traction")
+SLIPPERY = ("mu-jump", "split-mu", "ice-turn", "wet-stop")
+#: The targets: largest path distance at most this share of the best fixed-gain baseline's on
+#: SLIPPERY; back in band within this time after a surface change [s] (50 steps at 0.01 s);
+#: wheels spinning at most this long [s]; end error on the paper's roads at most [m].
+PATH_SHARE, RECOVERY, SPINNING, END_ERROR = 1.0 / 3.0, 0.5, 0.3, 0.05
+
+
+def targets(result: SuiteResult) -> list[str]:
+    """One line per target of :data:`TARGETED`: met or missed, and by how much."""
+    mean = result.mean()
+    me = result.controllers.index(TARGETED)
+    col = {m: result.metrics.index(m) for m in result.metrics}
+    agg = aggregate_ranks(result)
+    order = sorted((j for j in range(len(agg)) if np.isfinite(agg[j])), key=lambda j: agg[j])
+    first = bool(order) and order[0] == me
+    lines = [
+        f"- First on the aggregate rank: {'met' if first else 'missed'} (mean rank "
+        f"{agg[me]:.2f}; best {result.controllers[order[0]]} {agg[order[0]]:.2f})."
+        if order and np.isfinite(agg[me])
+        else "- First on the aggregate rank: missed (a seed diverged)."
+    ]
+    fixed = [result.controllers.index(c) for c in FIXED_GAIN if c in result.controllers]
+    for sc in (s for s in SLIPPERY if s in result.scenarios):
+        i = result.scenarios.index(sc)
+        p = col[PRIMARY]
+        if not fixed:
+            break
+        best = min(fixed, key=lambda j: mean[i, j, p])
+        share = mean[i, me, p] / mean[i, best, p]
+        verdict = "met" if share <= PATH_SHARE else f"missed by {share / PATH_SHARE - 1:.0%}"
+        lines.append(
+            f"- `{sc}`: largest path distance {mean[i, me, p]:.3g} m, {share:.2f} of the best "
+            f"fixed-gain baseline's ({result.controllers[best]}, {mean[i, best, p]:.3g} m); "
+            f"target at most {PATH_SHARE:.2f}: {verdict}. Recovery after a surface change "
+            f"{mean[i, me, col['recovery_time']]:.3g} s (target {RECOVERY:g} s: "
+            f"{'met' if mean[i, me, col['recovery_time']] <= RECOVERY else 'missed'}); wheels "
+            f"spinning {mean[i, me, col['time_spinning']]:.3g} s (target {SPINNING:g} s: "
+            f"{'met' if mean[i, me, col['time_spinning']] <= SPINNING else 'missed'})."
+        )
+    paper = [i for i, sc in enumerate(result.scenarios) if sc.startswith("paper-road")]
+    if paper:
+        worst = max(mean[i, me, col["end_error"]] for i in paper)
+        lines.append(
+            f"- End error on the paper's roads: at most {worst:.3g} m (target {END_ERROR:g} m: "
+            f"{'met' if worst <= END_ERROR else 'missed'})."
+        )
+    return lines
+
+
+def aggregate_ranks(result: SuiteResult) -> np.ndarray:
+    """Mean over the scenarios of each controller's rank by :data:`PRIMARY` (nan: unranked)."""
+    rank = result.ranks()[:, :, result.metrics.index(PRIMARY)]
+    out = np.full(len(result.controllers), np.nan)
+    for j in range(len(result.controllers)):
+        if np.isfinite(rank[:, j]).all():
+            out[j] = float(rank[:, j].mean())
+    return out
+
+
+def aggregate(result: SuiteResult) -> list[str]:
+    """The aggregate table: mean rank by the primary figure over the scenarios, and wins."""
+    agg = aggregate_ranks(result)
+    rank = result.ranks()[:, :, result.metrics.index(PRIMARY)]
+    lines = [
+        f"Mean over the {len(result.scenarios)} scenarios of each fielded controller's rank by "
+        f"{PRIMARY} (1 is best), and the scenarios where it ranks first.",
+        "",
+        "| controller | mean rank | first in |",
+        "|---|---|---|",
+    ]
+    order = sorted((j for j in range(len(agg)) if np.isfinite(agg[j])), key=lambda j: agg[j])
+    for j in order:
+        wins = [result.scenarios[i] for i in range(len(result.scenarios)) if rank[i, j] == 1]
+        lines.append(f"| {result.controllers[j]} | {agg[j]:.2f} | {', '.join(wins) or 'none'} |")
+    return lines
 
 
 def write_suite(
@@ -221,4 +305,14 @@ def write_suite(
     return written
 
 
-__all__ = ["PRIMARY", "SHOWN", "failures", "leaderboard_csv", "suite_markdown", "write_suite"]
+__all__ = [
+    "PRIMARY",
+    "SHOWN",
+    "aggregate",
+    "aggregate_ranks",
+    "targets",
+    "failures",
+    "leaderboard_csv",
+    "suite_markdown",
+    "write_suite",
+]
