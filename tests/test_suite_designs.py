@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
 from antislip.control.gains import DESIGNED_PI
+from antislip.control.spec import fuzzy_controller
+from antislip.experiments import baseline_design as bd
 from antislip.experiments.suite_design import (
     SUITE_CONTROLLERS,
     design_baselines,
@@ -17,11 +21,31 @@ from antislip.experiments.suite_design import (
 @pytest.mark.slow
 def test_stored_tyre_designs_are_what_the_procedures_give() -> None:
     # The procedures are deterministic: rerunning them on the tyre plant, dry asphalt, gives
-    # the stored designs to the last bit (docs/make_baselines.py reports the same).
+    # the stored designs (docs/make_baselines.py reports the same), up to rounding and ties:
+    # the fuzzy PI's scalings go through the rule table's slope, whose last bits differ
+    # between numpy builds, and its v channel responds the same to every set-point weight of
+    # the grid (to 1e-15), so those last bits pick the weight. A differing weight must be
+    # such a tie: the stored design's response scores what the fresh one's does.
     fresh = design_baselines()
     stored = stored_designs()
     assert fresh.pi == stored.pi
-    assert fresh.fuzzy == stored.fuzzy
+    assert fresh.fuzzy is not None and stored.fuzzy is not None
+    got, want = dataclasses.asdict(fresh.fuzzy), dataclasses.asdict(stored.fuzzy)
+    weights = ("beta_v", "beta_omega")
+    assert {k: got[k] for k in got if k not in weights} == pytest.approx(
+        {k: want[k] for k in want if k not in weights}, rel=1e-12, abs=0.0
+    )
+    plant = suite_plant()
+    for channel, name in (("v", "beta_v"), ("omega", "beta_omega")):
+        if got[name] != want[name]:
+            scores = []
+            for params in (fresh.fuzzy, stored.fuzzy):
+                spec = fuzzy_controller(params)
+                cmd = bd.step_commands(channel, T=plant.T)
+                load = bd.load_disturbance(channel, plant)
+                m = bd.step_metrics(bd.velocity_response(spec, cmd, plant, load), channel)
+                scores.append((m.settling_time + m.recovery_time, m.iae))
+            assert scores[1] == pytest.approx(scores[0], rel=1e-12), channel
     assert fresh.limiter == stored.limiter
     # not carried over from the paper model, whose input gain is twice as large
     assert stored.pi != DESIGNED_PI
