@@ -69,7 +69,9 @@ def test_montecarlo_command_writes_csv_summary_and_figures(tmp_path, capsys):
     assert summary["summary"]["runs"] == 3
     for m in ("rms_v_error", "rms_omega_error", "weights_settled_step"):
         assert (tmp_path / f"sim1_{m}.png").stat().st_size > 0
-    assert "success" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "success" in out
+    assert "\\n" not in out and out.count("\n") > 2  # the summary table's own lines
 
 
 def test_montecarlo_sim2_command(tmp_path, capsys):

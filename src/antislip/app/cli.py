@@ -106,7 +106,22 @@ def _cmd_resolved(args: argparse.Namespace) -> int:
 
     quiet: bool = getattr(args, "quiet", False)
     threads: int | None = getattr(args, "threads", None)
-    return run_scenario(resolve_args(args), quiet=quiet, threads=threads, command=args.command)
+    if args.command != "learn":
+        dask: str | None = getattr(args, "dask", None)  # montecarlo's chunks on Dask
+        scn = resolve_args(args)
+        return run_scenario(scn, quiet=quiet, threads=threads, command=args.command, dask=dask)
+    from antislip.app.longrun import resume_scenario
+    from antislip.experiments.longrun import CHECKPOINT_EVERY, LongRunOptions
+
+    every = CHECKPOINT_EVERY if args.checkpoint_every is None else args.checkpoint_every
+    opts = LongRunOptions(every, args.full_log, args.resume is not None)
+    if args.resume is None:
+        scn = resolve_args(args)
+    else:  # the run's own scenario; flags beside --resume may only repeat it
+        if args.scenario is not None:
+            raise AntislipInputError("--resume takes the run's own scenario; drop --scenario")
+        scn = resume_scenario(args.resume, scenario_overrides(args.command, args))
+    return run_scenario(scn, command=args.command, learn_options=opts)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -165,6 +180,27 @@ def _cmd_suite(args: argparse.Namespace) -> int:
     print(
         f"suite: {len(result.scenarios)} scenarios x {len(result.controllers)} controllers x "
         f"{result.seeds} seeds ({diverged} runs diverged) -> {out / 'SUITE.md'}"
+    )
+    return EXIT_OK
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    """``sweep``: a grid over scenario keys (:mod:`antislip.app.sweep`)."""
+    from antislip.app.sweep import parse_sets, sweep_command
+    from antislip.app.sweep_flags import SWEEP_CHUNK, SWEEP_OUTPUT
+    from antislip.experiments.sweep import parse_grid
+
+    sweep_command(
+        parse_grid(args.grid or []),
+        args.out or SWEEP_OUTPUT,
+        scenario=args.scenario,
+        sets=parse_sets(args.set),
+        kind=args.kind or "learn",
+        chunk=SWEEP_CHUNK if args.chunk is None else args.chunk,
+        dask=args.dask,
+        threads=args.threads,
+        figures=not args.no_figures,
+        quiet=args.quiet,
     )
     return EXIT_OK
 
@@ -231,6 +267,12 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _main(argv: Sequence[str] | None) -> int:
+    if list(sys.argv[1:] if argv is None else argv) == ["--version"]:
+        # at once: the parser loads most of the package (numba, numpy) for its defaults
+        from antislip._version import __version__
+
+        print(f"antislip {__version__}")
+        return EXIT_OK
     try:
         from antislip.app.flags import build_parser, join_negative_lists
 
@@ -257,6 +299,8 @@ def _main(argv: Sequence[str] | None) -> int:
                 code = _cmd_run(args)
             elif args.command == "suite":
                 code = _cmd_suite(args)
+            elif args.command == "sweep":
+                code = _cmd_sweep(args)
             else:
                 code = _cmd_resolved(args)
         if code == EXIT_OK:

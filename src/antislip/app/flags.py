@@ -16,6 +16,7 @@ from typing import Any
 
 from antislip._version import __version__
 from antislip.app.exits import EXIT_DIVERGED, EXIT_USAGE
+from antislip.app.longrun import add_long_run_args
 from antislip.app.schema import (
     DEFAULT_OUTPUT,
     DEFAULT_PRETRAIN_STEPS,
@@ -29,7 +30,9 @@ from antislip.app.schema import (
     SimulateSpec,
     field_default,
 )
+from antislip.app.sweep_flags import add_dask_arg, add_sweep_parser
 from antislip.control.dhp_controller import DHPSettings
+from antislip.control.dhp_settings import DEPLOY_PRETRAIN_STEPS
 from antislip.model.params import VehicleParams
 from antislip.model.plant import PlantConfig
 
@@ -105,6 +108,13 @@ def _default(cls: type, name: str) -> str:
     return f"default {_show(field_default(cls, name))}"
 
 
+#: The help text of ``--preset``.
+PRESET_HELP = (
+    "adaptive critic: paper (Section 3 as printed) or deploy (beyond the paper: error "
+    "inputs, normalised steps, a guard; docs/adaptive-critic.md) (default paper)"
+)
+
+
 def _dhp(name: str) -> str:
     return f"default {_show(getattr(DHPSettings(), name))}"
 
@@ -126,12 +136,14 @@ SCENARIO_KEYS: dict[str, dict[str, str]] = {
         "seed": "seed", "steps": "learn.steps", "alpha": "controller.dhp.alpha",
         "eta": "controller.dhp.eta", "gamma": "controller.dhp.gamma",
         "copy_period": "controller.dhp.copy_period", "model": "controller.dhp.model",
+        "preset": "controller.dhp.preset",
         "variant": "plant.variant", "T": "plant.T", "substeps": "plant.substeps",
         "decimation": "learn.decimation", "out": "output.folder",
     },
     "track": {
         "controller": "controller.name", "weights": "controller.weights",
         "pretrain_steps": "controller.pretrain_steps", "seed": "seed",
+        "preset": "controller.dhp.preset",
         "road": "road.name", "variant": "plant.variant", "smoothing": "road.smoothing",
         "T": "plant.T", "substeps": "plant.substeps", "friction": "vehicle.wheel_friction",
         "disturbance": "plant.disturbance", "disturbance_seed": "plant.disturbance_seed",
@@ -241,6 +253,7 @@ def _add_learn(sub: Any) -> None:
     lrn.add_argument("--gamma", type=float, help=f"discount factor in (0, 1] ({_dhp('gamma')})")
     lrn.add_argument("--copy-period", type=int, help=f"critic copy period ({_dhp('copy_period')})")
     lrn.add_argument("--model", help=f"vehicle model: fixed or rls ({_dhp('model')})")
+    lrn.add_argument("--preset", help=PRESET_HELP)
     lrn.add_argument(
         "--variant",
         help=f"slip model: paper, traction or tyre ({_default(PlantConfig, 'variant')})",
@@ -260,6 +273,7 @@ def _add_learn(sub: Any) -> None:
     )
     lrn.add_argument("--out", help=_out_help("learn"))
     _add_scenario_arg(lrn)
+    add_long_run_args(lrn)
 
 
 def _add_track(sub: Any) -> None:
@@ -273,11 +287,13 @@ def _add_track(sub: Any) -> None:
         "for the tyre variant, the oracle told the true grip)",
     )
     trk.add_argument("--weights", metavar="FILE", help="DHP start weights (from 'antislip learn')")
+    trk.add_argument("--preset", help=PRESET_HELP)
     trk.add_argument(
         "--pretrain-steps",
         type=int,
-        help="DHP without --weights: Simulation 1 steps to pretrain with "
-        f"(default {DEFAULT_PRETRAIN_STEPS})",
+        help="DHP without --weights: steps to pretrain with, of Simulation 1 (default "
+        f"{DEFAULT_PRETRAIN_STEPS}) or, with --preset deploy, of the excitation curriculum "
+        f"(default {DEPLOY_PRETRAIN_STEPS})",
     )
     trk.add_argument(
         "--seed",
@@ -339,7 +355,7 @@ def _add_montecarlo(sub: Any) -> None:
     mc.add_argument(
         "--dhp-seed", type=int, help=f"sim2: Simulation 1 seed for DHP ({d('dhp_seed')})"
     )
-    mc.add_argument("--threads", type=int, help="numba threads (default: all cores)")
+    add_dask_arg(mc, threads="numba threads (default: all cores)")
     mc.add_argument("--quiet", action="store_true", help="no progress bar")
     mc.add_argument("--out", help=_out_help("montecarlo"))
     _add_scenario_arg(mc)
@@ -399,6 +415,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_reproduce(sub)
     _add_montecarlo(sub)
     _add_suite(sub)
+    add_sweep_parser(sub)
     run = sub.add_parser("run", help="run a scenario file (TOML; see README, 'Scenario files')")
     run.add_argument("file", metavar="FILE", help=f"the scenario file, e.g. {RUN_EXAMPLE}")
     run.add_argument(
@@ -409,11 +426,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 __all__ = [
-    "EXIT_DIVERGED",
-    "EXIT_USAGE",
-    "NAME_LISTS",
-    "RUN_EXAMPLE",
-    "SCENARIO_KEYS",
-    "build_parser",
+    "EXIT_DIVERGED", "EXIT_USAGE", "NAME_LISTS", "RUN_EXAMPLE", "SCENARIO_KEYS", "build_parser",
     "join_negative_lists",
-]
+]  # fmt: skip

@@ -18,14 +18,12 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from antislip.app.exits import EXIT_DIVERGED, one_line
-from antislip.app.inputs import read_command_csv
+from antislip.app.exits import EXIT_DIVERGED, EXIT_INTERRUPTED, one_line
 from antislip.app.schema import (
     COPIED_NAMES,
     SCENARIO_FILE,
     SIMULATION1_COMMANDS,
     ControllerSpec,
-    LearnSpec,
     MonteCarloSpec,
     Scenario,
     SimulateSpec,
@@ -33,6 +31,10 @@ from antislip.app.schema import (
 from antislip.control.dhp_controller import DHPController
 from antislip.errors import AntislipInputError
 from antislip.model.plant import PlantConfig
+
+TYPE_CHECKING = False
+if TYPE_CHECKING:
+    from antislip.experiments.longrun import LongRunOptions
 
 
 def write_resolved(
@@ -87,21 +89,27 @@ class PretrainingDiverged(Exception):
 
 def _dhp_controller(scn: Scenario, quiet: bool = False) -> DHPController:
     """The DHP controller a scenario starts from: its weights file, pretrained, or fresh."""
+    from antislip.experiments.curriculum import pretrained_deploy
     from antislip.experiments.learning import simulation1
 
     ctl = scn.controller or ControllerSpec()
     if ctl.weights is not None:
-        loaded = DHPController.load(ctl.weights, params=scn.vehicle)
+        loaded = DHPController.load(ctl.weights, params=scn.vehicle)  # checked on resolve
         return DHPController(ctl.dhp, scn.vehicle, scn.T, scn.seed, state=loaded.state)
     if scn.kind == "track" and ctl.pretrain_steps > 0:
+        deploy = ctl.dhp.preset == "deploy"
         if not quiet:
             # stdout: the command's own report (stderr carries only the one-line error)
+            what = "the excitation curriculum" if deploy else "Simulation 1"
             print(
-                f"pretraining the adaptive critic: Simulation 1, seed {scn.seed}, "
+                f"pretraining the adaptive critic: {what}, seed {scn.seed}, "
                 f"{ctl.pretrain_steps} steps"
             )
         plant = PlantConfig(params=scn.vehicle, T=scn.T, substeps=scn.substeps)
-        ctrl, run = simulation1(scn.seed, ctl.pretrain_steps, ctl.dhp, plant)
+        if deploy:  # on the plant it drives, on the ground its baseline was designed for
+            ctrl, run = pretrained_deploy(ctl.dhp, plant, scn.variant, ctl.pretrain_steps, scn.seed)
+        else:
+            ctrl, run = simulation1(scn.seed, ctl.pretrain_steps, ctl.dhp, plant)
         if run.status != "ok":
             raise PretrainingDiverged(f"pretraining (controller.pretrain_steps) {run.status_text}")
         return ctrl
@@ -117,6 +125,9 @@ class _Outcome(NamedTuple):
 
     code: int
     report: str
+    #: A report of several lines (a table, a list of verdicts) whose line breaks are its own;
+    #: what it quotes from outside (a folder's name) must be escaped where it is put in.
+    multiline: bool = False
 
 
 def _run_simulate(scn: Scenario, stage: Path, out: Path) -> _Outcome:
@@ -155,41 +166,12 @@ def _run_simulate(scn: Scenario, stage: Path, out: Path) -> _Outcome:
     )
 
 
-def _run_learn(scn: Scenario, stage: Path, out: Path) -> _Outcome:
-    from antislip.experiments import plotting
-    from antislip.experiments.learning import (
-        run_learning,
-        simulation1_commands,
-        write_learning_files,
-    )
-    from antislip.io import save_figure
-    from antislip.model import plant as plant_mod
+def _run_learn(
+    scn: Scenario, stage: Path, out: Path, options: LongRunOptions | None = None
+) -> _Outcome:
+    from antislip.app.longrun import run_learn
 
-    lrn = scn.learn or LearnSpec()
-    cfg = scn.plant_config()
-    ctrl = _dhp_controller(scn)
-    if lrn.commands == SIMULATION1_COMMANDS:
-        commands = simulation1_commands(lrn.steps, cfg.T)
-    else:
-        commands = plant_mod.stepped_torques(read_command_csv(lrn.commands), lrn.steps, cfg.T)
-    run = run_learning(ctrl, commands, cfg, decimation=lrn.decimation, faults=scn.faults)
-    write_learning_files(run, stage)
-    ctrl.save(stage / "weights.npz")
-    m = run.metrics
-    if run.status != "ok":  # figures only of a run that finished
-        return _Outcome(EXIT_DIVERGED, f"{run.status_text}; wrote what was logged to {out}")
-    save_figure(plotting.plot_learning_tracking(run), stage / "tracking.png")
-    save_figure(plotting.plot_learning_weights(run), stage / "weights.png")
-
-    def num(x: float | None, unit: str) -> str:
-        return "n/a (run shorter than 3000 steps)" if x is None else f"{x:.4g} {unit}"
-
-    return _Outcome(
-        0,
-        f"seed {m['seed']}: {m['status']}, RMS after step 3000: v {num(m['rms_v_error'], 'm/s')}, "
-        f"omega {num(m['rms_omega_error'], 'rad/s')}; weights settled at step "
-        f"{m['weights_settled_step']}; success={m['success']}; wrote {out}",
-    )
+    return _Outcome(*run_learn(scn, stage, out, _dhp_controller(scn), options))
 
 
 def _run_track(scn: Scenario, stage: Path, out: Path) -> _Outcome:
@@ -259,12 +241,18 @@ def _run_reproduce(scn: Scenario, out: Path) -> _Outcome:
 
     metrics = reproduce(out, scn.reproduce_config())
     rows = [f"{r['verdict']:>15}  [{r['variant']}] {r['claim']}" for r in verdicts(metrics)]
-    return _Outcome(0, "\n".join(rows))
+    return _Outcome(0, "\n".join(rows), multiline=True)
 
 
 def _run_montecarlo(
-    scn: Scenario, stage: Path, out: Path, quiet: bool = False, threads: int | None = None
+    scn: Scenario,
+    stage: Path,
+    out: Path,
+    quiet: bool = False,
+    threads: int | None = None,
+    dask: str | None = None,
 ) -> _Outcome:
+    from antislip.experiments.chunks import STORE_NAME
     from antislip.experiments.montecarlo import run_study
 
     mc = scn.montecarlo or MonteCarloSpec()
@@ -282,8 +270,13 @@ def _run_montecarlo(
         if mc.weights is not None:
             options["dhp_start"] = DHPController.load(mc.weights)
     report = io.StringIO()  # its table names the folder it wrote: the stage, moved to out
-    run_study(mc.study, mc.runs, stage, quiet=quiet, threads=threads, stream=report, **options)
-    return _Outcome(0, report.getvalue().replace(str(stage), str(out)).rstrip("\n"))
+    # Finished chunks go straight to OUT/chunks (not the stage): a killed study goes on.
+    run_study(
+        mc.study, mc.runs, stage, quiet=quiet, threads=threads, stream=report, dask=dask,
+        store=out / STORE_NAME, **options,
+    )  # fmt: skip
+    text = report.getvalue().replace(str(stage), one_line(str(out))).rstrip("\n")
+    return _Outcome(0, text, multiline=True)
 
 
 #: Figures each kind wrote before result folders kept a manifest (removed when not rewritten).
@@ -308,7 +301,13 @@ def _check_threads(threads: int) -> None:
 
 
 def run_scenario(
-    scenario: Scenario, *, quiet: bool = False, threads: int | None = None, command: str = ""
+    scenario: Scenario,
+    *,
+    quiet: bool = False,
+    threads: int | None = None,
+    command: str = "",
+    learn_options: LongRunOptions | None = None,
+    dask: str | None = None,
 ) -> int:
     """Run a scenario, write its results and ``scenario.toml`` into its output folder.
 
@@ -316,13 +315,16 @@ def run_scenario(
     stage that moves into place when the run ends (:class:`~antislip.io.ResultFolder`), so
     an error, Ctrl-C or SIGTERM leaves the folder as it was and a folder never mixes two
     runs. ``quiet`` (no progress bar) and ``threads`` (numba threads) change how a Monte
-    Carlo study runs, never what it computes, so they are not part of the scenario. Returns
-    the exit code: 0 done, 3 the run diverged (what was logged is written). Bad input
-    raises :class:`~antislip.errors.AntislipInputError`.
+    Carlo study runs, never what it computes, so they are not part of the scenario; nor is
+    ``dask`` (a Monte Carlo study's chunks on a Dask scheduler or ``local:N``). Returns
+    the exit code: 0 done, 3 the run diverged (what was logged is written), 130 a learn run
+    was interrupted (what was done is written; ``learn_options``: its checkpoints, full
+    log, resume, :class:`~antislip.experiments.longrun.LongRunOptions`). Bad input raises
+    :class:`~antislip.errors.AntislipInputError`.
     """
     from antislip.io import ResultFolder
 
-    if threads is not None:
+    if threads is not None and dask is None:  # a Dask worker checks its own thread count
         _check_threads(threads)
     kind = scenario.kind
     try:
@@ -337,13 +339,22 @@ def run_scenario(
                 staged = write_resolved(scenario, rf.stage, rf.folder)
                 if kind == "montecarlo":
                     outcome = _run_montecarlo(
-                        staged, rf.stage, rf.folder, quiet=quiet, threads=threads
+                        staged, rf.stage, rf.folder, quiet=quiet, threads=threads, dask=dask
                     )
+                elif kind == "learn":
+                    outcome = _run_learn(staged, rf.stage, rf.folder, learn_options)
                 else:
                     outcome = _RUNNERS[kind](staged, rf.stage, rf.folder)
     except PretrainingDiverged as exc:
         outcome = _Outcome(EXIT_DIVERGED, f"{exc}; nothing written")
-    if outcome.code == 0:
+    else:
+        if kind == "learn" and outcome.code != EXIT_INTERRUPTED:
+            from antislip.experiments.longrun import discard_run_dir
+
+            discard_run_dir(scenario.output)  # its results are in place: no resume needed
+    if outcome.code == 0 and outcome.multiline:  # its own lines kept, each one escaped
+        print("\n".join(one_line(line) for line in outcome.report.split("\n")))
+    elif outcome.code == 0:
         print(one_line(outcome.report))
     else:
         print(f"antislip {command or kind}: {one_line(outcome.report)}", file=sys.stderr)

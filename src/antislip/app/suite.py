@@ -36,7 +36,6 @@ from antislip.experiments.suite_design import (
     stored_designs,
     suite_entries,
 )
-from antislip.experiments.suite_plots import grip_grid
 from antislip.experiments.suite_report import write_suite
 from antislip.experiments.tracking import TrackingConfig
 
@@ -205,6 +204,8 @@ def _grip_map(sc: SuiteScenario, n: int = 120) -> tuple[np.ndarray, np.ndarray, 
     hi = pts.max(axis=0) + 1.5
     xs = np.linspace(lo[0], hi[0], n)
     ys = np.linspace(lo[1], hi[1], n)
+    from antislip.experiments.suite_plots import grip_grid  # matplotlib: not for --help
+
     return xs, ys, grip_grid(xs, ys, sc.tracking.plant.road.arrays)
 
 
