@@ -16,7 +16,12 @@ slip ratios, and the open-loop runs the slip ratios; tracking metrics gained the
 and the distance to the bounded path, and the path its ``turn``; ``reproduce`` writes its
 manifest; ``summary.json`` lost its wall time. Before that regeneration the new files were
 compared with the old set: every array and value the old set held was identical except the
-PI runs'.
+PI runs'. It was regenerated a second time for issue 11: the adaptive critic's settings
+gained the deploy preset's fields (at their paper defaults in every case here; they appear in
+``metrics.json`` and in the settings the weights files carry), ``reproduce`` writes the deploy
+critic beside the paper's (a new ``deploy`` entry of ``metrics.json``), and Monte Carlo
+studies keep their finished chunks (``chunks/``, issue 13). Before it, every array and value
+the old set held was compared with the new files and found identical (new keys only).
 """
 
 from __future__ import annotations
