@@ -1,0 +1,143 @@
+"""What an environment simulates, resolved from the same scenario files as the CLI.
+
+:func:`env_setup` reads a scenario file (or none) through
+:func:`antislip.app.resolve.load_scenario`, with the environment's keyword arguments laid
+over it as overrides (``variant`` -> ``plant.variant``, ``road`` -> ``road.name``), so a bad
+key or value ends in the same one-line :class:`~antislip.errors.AntislipInputError` as
+``antislip run`` gives. The result is a frozen :class:`EnvSetup`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from antislip.app.resolve import load_scenario
+from antislip.app.schema import SIMULATION1_COMMANDS
+from antislip.control.dhp_controller import DHPSettings
+from antislip.control.path import PathParams
+from antislip.control.posture import PostureParams
+from antislip.errors import AntislipInputError
+from antislip.loops.faults import NO_FAULTS, Faults
+from antislip.model.plant import PlantConfig
+
+
+@dataclass(frozen=True)
+class EnvSetup:
+    """The plant, faults and task of an environment (resolved, every default filled in).
+
+    Parameters
+    ----------
+    plant : PlantConfig
+        Robot, slip variant, road, T, sub-steps, disturbance.
+    faults : Faults
+        Actuator and grip faults (sensor noise is refused: the observation is the state).
+    sigma_v, sigma_omega : float
+        Utility weights of eq. (22) (the scenario's ``controller.dhp``; 0.25 each).
+    tau_max : float
+        Largest torque magnitude an action gives [N m] (``controller.dhp.torque_limit``).
+    commands : str
+        ``"simulation1"`` or the command CSV of a ``learn`` scenario.
+    path, posture : PathParams, PostureParams
+        The reference path and posture controller (a ``track`` scenario's, or the paper's).
+    extra_time : float
+        Time simulated after the reference stops [s] (Track-v0's episode).
+    seed : int
+        The scenario's seed (the default seed of the first ``reset``).
+    """
+
+    plant: PlantConfig
+    faults: Faults = NO_FAULTS
+    sigma_v: float = 0.25
+    sigma_omega: float = 0.25
+    tau_max: float = 30.0
+    commands: str = SIMULATION1_COMMANDS
+    path: PathParams = PathParams()
+    posture: PostureParams = PostureParams()
+    extra_time: float = 2.0
+    seed: int = 0
+
+    @property
+    def track_steps(self) -> int:
+        """Sampling intervals of a Track-v0 episode: the path's duration plus extra time."""
+        return int(math.ceil((self.path.duration + self.extra_time) / self.plant.T))
+
+
+def env_setup(
+    kind: str,
+    scenario: str | os.PathLike[str] | None = None,
+    variant: str | None = None,
+    road: str | None = None,
+    overrides: Mapping[str, Any] | None = None,
+) -> EnvSetup:
+    """Resolve an environment's setup: ``kind`` "learn" (Velocity-v0) or "track" (Track-v0).
+
+    Parameters
+    ----------
+    kind : {"learn", "track"}
+        The scenario kind an environment stands for when no file is given.
+    scenario : str or path-like, optional
+        A scenario file (TOML) of kind ``learn`` or ``track`` (Track-v0: ``track``).
+    variant, road : str, optional
+        Slip variant (``paper``, ``traction``, ``tyre``) and road name (``road1``,
+        ``constant:0.3``, ``surface:snow``, ...), laid over the file.
+    overrides : Mapping, optional
+        Further dotted key paths (``"plant.T"``, ``"vehicle.m_c"``), as ``--set`` takes.
+
+    Raises
+    ------
+    AntislipInputError
+        A bad file, key or value (one line), or a scenario of a kind the environment cannot
+        run.
+    """
+    over: dict[str, Any] = dict(overrides or {})
+    if scenario is None:
+        over.setdefault("kind", kind)
+    if variant is not None:
+        over["plant.variant"] = variant
+    if road is not None:
+        over["road.name"] = road
+    scn = load_scenario(scenario, over)
+    allowed = ("learn", "track") if kind == "learn" else ("track",)
+    if scn.kind not in allowed:
+        where = f"{os.fspath(scenario)}: " if scenario is not None else ""
+        raise AntislipInputError(
+            f"{where}kind = {scn.kind!r}: this environment runs a scenario of kind "
+            + " or ".join(repr(k) for k in allowed)
+        )
+    if scn.faults.noise_v > 0.0 or scn.faults.noise_omega > 0.0 or scn.faults.noise_wheel > 0.0:
+        raise AntislipInputError(
+            "faults.noise_v, noise_omega, noise_wheel: the environments observe the true state; "
+            "add observation noise with a Gymnasium wrapper instead"
+        )
+    dhp = scn.controller.dhp if scn.controller is not None else DHPSettings()
+    return EnvSetup(
+        plant=scn.plant_config(),
+        faults=scn.faults,
+        sigma_v=dhp.sigma_v,
+        sigma_omega=dhp.sigma_omega,
+        tau_max=dhp.torque_limit,
+        commands=scn.learn.commands if scn.learn is not None else SIMULATION1_COMMANDS,
+        path=scn.path or PathParams(),
+        posture=scn.posture or PostureParams(),
+        extra_time=scn.extra_time,
+        seed=scn.seed,
+    )
+
+
+def disturbance_rows(plant: PlantConfig, n: int) -> np.ndarray:
+    """The plant's seeded disturbance for ``n`` intervals, (n, 2); (0, 2) when there is none.
+
+    The same samples :func:`antislip.loops.runner.closed_loop` gives the loop.
+    """
+    if plant.disturbance == (0.0, 0.0):
+        return np.zeros((0, 2))
+    return plant.disturbance_sequence(n)
+
+
+__all__ = ["EnvSetup", "disturbance_rows", "env_setup"]

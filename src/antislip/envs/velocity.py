@@ -1,0 +1,276 @@
+"""``antislip/Velocity-v0``: the velocity loop of Simulation 1 as a Gymnasium environment.
+
+The agent is the velocity controller. It observes the measured velocities and the
+commands, (v [m/s], omega [rad/s], v_d, omega_d), and under ``tyre`` also the wheel spin
+speeds (phi_dot_l, phi_dot_r) [rad/s], and chooses the two wheel torques. The robot starts
+at rest at the origin; an episode is ``episode_steps`` sampling intervals of T (1,000 steps
+of 0.01 s = 10 s by default) and ends early (``terminated``) if the state leaves the
+physical regime (:func:`~antislip.model.integrate.state_diverged`).
+
+Action scaling: with ``normalize_actions`` (the default, as Stable-Baselines3 prefers) the
+action space is [-1, 1]^2 and the torques are ``tau_max * a``; otherwise the action space
+is [-tau_max, tau_max]^2 [N m]. Actions outside the space are clipped into it.
+
+Reward: ``-U`` of eq. (22) at the new state against the commands in force there,
+U = sigma_v (v - v_d)^2 + sigma_omega (omega - omega_d)^2 (sigma = 0.25 each, or the
+scenario's ``controller.dhp`` weights).
+
+Command schedules (``schedule``): ``"simulation1"``, the commands of Simulation 1
+(:func:`~antislip.experiments.learning.simulation1_commands`) from absolute step
+``start_step``; ``"random"``, a random excitation drawn at each reset from the
+environment's generator: piecewise-linear between levels, uniform in
+[-v_amp, v_amp] x [-omega_amp, omega_amp], every ``hold`` seconds, from (0, 0) at t = 0;
+``"scenario"`` (the default), the scenario's ``learn.commands`` (Simulation 1, or its CSV
+held piecewise constant, as ``antislip learn`` reads it). A ``commands`` array (m, 2),
+m >= ``episode_steps``, replaces the schedule (the last row is held past its end).
+
+The plant steps through the loop's own compiled step (:mod:`antislip.envs.kernel`): an
+episode with the torques of a CLI run replayed gives that run's states bit for bit.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from antislip import _validate
+from antislip.app.inputs import read_command_csv
+from antislip.app.schema import SIMULATION1_COMMANDS
+from antislip.envs.kernel import observe, velocity_step
+from antislip.envs.setup import EnvSetup, disturbance_rows, env_setup
+from antislip.errors import AntislipInputError
+from antislip.experiments.learning import simulation1_commands
+from antislip.loops.runner import initial_plant_state
+from antislip.model.integrate import OMEGA_BOUND, TYRE, V_BOUND, WHEEL_BOUND
+from antislip.model.plant import stepped_torques
+
+SCHEDULES = ("scenario", "simulation1", "random")
+#: Default episode length [sampling intervals] (10 s at T = 0.01 s).
+EPISODE_STEPS = 1000
+
+
+def observation_bounds(n_extra: int, variant: int, command_bound: float = V_BOUND) -> np.ndarray:
+    """Upper bounds of the observation: the model's divergence bounds (lower = minus these)."""
+    hi = [V_BOUND, OMEGA_BOUND, command_bound, command_bound, *([command_bound] * n_extra)]
+    if variant == TYRE:
+        hi += [WHEEL_BOUND, WHEEL_BOUND]
+    return np.array(hi)
+
+
+def random_excitation(
+    rng: np.random.Generator, n: int, T: float, hold: float, v_amp: float, omega_amp: float
+) -> np.ndarray:
+    """An (n, 2) random command schedule: linear between uniform levels every ``hold`` s.
+
+    The first level is (0, 0), so a robot at rest starts on its command.
+    """
+    knots = int(np.ceil(n * T / hold)) + 2
+    levels = rng.uniform(-1.0, 1.0, size=(knots, 2)) * np.array([v_amp, omega_amp])
+    levels[0] = 0.0
+    t = np.arange(n) * T
+    tk = np.arange(knots) * hold
+    return np.stack([np.interp(t, tk, levels[:, 0]), np.interp(t, tk, levels[:, 1])], axis=1)
+
+
+class CommandSchedule:
+    """The command schedule of a Velocity-v0 environment (see the module docstring)."""
+
+    def __init__(
+        self,
+        setup: EnvSetup,
+        schedule: str,
+        n: int,
+        start_step: int,
+        hold: float,
+        v_amp: float,
+        omega_amp: float,
+        commands: np.ndarray | None = None,
+    ) -> None:
+        if schedule not in SCHEDULES:
+            raise AntislipInputError(
+                f"schedule = {schedule!r} is not allowed; allowed: {', '.join(SCHEDULES)}"
+            )
+        self.kind = schedule
+        self.n = n
+        self.T = setup.plant.T
+        self.hold = _validate.positive("hold", hold)
+        self.v_amp = _validate.in_range("v_amp", v_amp, 0.0, V_BOUND, lo_open=False)
+        self.omega_amp = _validate.in_range("omega_amp", omega_amp, 0.0, OMEGA_BOUND, lo_open=False)
+        self.start_step = _validate.integer("start_step", start_step, 0, 10**9)
+        self._fixed: np.ndarray | None = None
+        if commands is not None:
+            c = _validate.finite_array("commands", commands, (2,))
+            if c.ndim != 2 or c.shape[0] < n:
+                raise AntislipInputError(
+                    f"commands has shape {c.shape}; expected (m, 2) with m >= {n} (episode_steps)"
+                )
+            self._fixed = np.vstack([c, c[-1:]])[: n + 1]
+        elif schedule == "simulation1" or (
+            schedule == "scenario" and setup.commands == SIMULATION1_COMMANDS
+        ):
+            self._fixed = simulation1_commands(n + 1, self.T, self.start_step)
+        elif schedule == "scenario":
+            rows = read_command_csv(setup.commands)
+            self._fixed = stepped_torques(rows, n + 1 + self.start_step, self.T)[self.start_step :]
+
+    def draw(self, rng: np.random.Generator) -> np.ndarray:
+        """The (n + 1, 2) commands of one episode (a copy), drawn from ``rng`` if random."""
+        if self._fixed is not None:
+            return self._fixed.copy()
+        return random_excitation(rng, self.n + 1, self.T, self.hold, self.v_amp, self.omega_amp)
+
+
+class VelocityEnv(gym.Env[np.ndarray, np.ndarray]):
+    """Velocity tracking on a chosen road and slip variant (``antislip/Velocity-v0``).
+
+    Parameters
+    ----------
+    scenario : str or path-like, optional
+        A scenario file of kind ``learn`` or ``track``: robot, plant, road, faults and the
+        utility weights and torque limit of ``controller.dhp``.
+    variant, road : str, optional
+        Slip variant and road name laid over the scenario (``"tyre"``, ``"surface:snow"``).
+    overrides : Mapping, optional
+        Further scenario keys (``{"plant.T": 0.005}``).
+    schedule : {"scenario", "simulation1", "random"}
+        The command schedule (module docstring).
+    episode_steps : int
+        Sampling intervals of an episode.
+    start_step : int
+        First absolute step of a fixed schedule (Simulation 1's commands from there).
+    normalize_actions : bool
+        Actions in [-1, 1] scaled by ``tau_max`` (True) or torques in [-tau_max, tau_max].
+    tau_max : float, optional
+        Torque bound [N m]; the scenario's ``controller.dhp.torque_limit`` (30) by default.
+    hold, v_amp, omega_amp : float
+        The random excitation: seconds between levels and the level bounds [m/s, rad/s].
+    commands : numpy.ndarray, optional
+        (m, 2) commands (v_d [m/s], omega_d [rad/s]) at steps 0, 1, ...: every episode's.
+    render_mode : {"rgb_array"}, optional
+        ``render()`` returns the robot over the surface map as an (H, W, 3) uint8 array.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
+
+    def __init__(
+        self,
+        scenario: str | os.PathLike[str] | None = None,
+        *,
+        variant: str | None = None,
+        road: str | None = None,
+        overrides: Mapping[str, Any] | None = None,
+        schedule: str = "scenario",
+        episode_steps: int = EPISODE_STEPS,
+        start_step: int = 0,
+        normalize_actions: bool = True,
+        tau_max: float | None = None,
+        hold: float = 2.0,
+        v_amp: float = 1.0,
+        omega_amp: float = 1.0,
+        commands: np.ndarray | None = None,
+        render_mode: str | None = None,
+    ) -> None:
+        self.setup = env_setup("learn", scenario, variant, road, overrides)
+        self.episode_steps = _validate.positive_int("episode_steps", episode_steps)
+        self.schedule = CommandSchedule(
+            self.setup, schedule, self.episode_steps, start_step, hold, v_amp, omega_amp, commands
+        )
+        self.tau_max = _validate.positive(
+            "tau_max", self.setup.tau_max if tau_max is None else tau_max
+        )
+        if render_mode is not None and render_mode != "rgb_array":
+            raise AntislipInputError(f"render_mode = {render_mode!r}; allowed: 'rgb_array'")
+        self.render_mode = render_mode
+        self.normalize_actions = bool(normalize_actions)
+        pc = self.setup.plant
+        self._p = pc.params.packed()
+        self._p_lost = self.setup.faults.plant_params_after_loss(self._p)
+        self._faults = self.setup.faults.packed()
+        self._field = pc.road.arrays
+        self._variant = pc.variant_code
+        self._dist = disturbance_rows(pc, self.episode_steps)
+        bound = self.tau_max if not self.normalize_actions else 1.0
+        self.action_space = spaces.Box(-bound, bound, shape=(2,), dtype=np.float64)
+        hi = observation_bounds(0, self._variant)
+        self.observation_space = spaces.Box(-hi, hi, dtype=np.float64)
+        self.action_bound = bound
+        self.observation_bound = hi
+        self._obs = np.zeros(hi.size)
+        self._s = initial_plant_state(None, pc)
+        self._commands = np.zeros((self.episode_steps + 1, 2))
+        self._k = 0
+        self._trail: list[tuple[float, float, float]] = []
+
+    # -- the Gymnasium API ----------------------------------------------------------------------
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Start an episode at rest at the origin; a random schedule is drawn from ``seed``."""
+        super().reset(seed=seed)
+        self._s = initial_plant_state(None, self.setup.plant)
+        self._commands = self.schedule.draw(self.np_random)
+        self._k = 0
+        self._trail = [(self._s[0], self._s[1], self._s[2])]
+        observe(self._s, self._commands[0, 0], self._commands[0, 1], self._variant, self._obs)
+        return self._observation(), self._info(np.nan, np.nan)
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """Hold the torques of ``action`` over one sampling interval; see the module docstring."""
+        tl, tr = self.torques(action)
+        k = self._k
+        hv, hw = (self._dist[k, 0], self._dist[k, 1]) if self._dist.shape[0] else (0.0, 0.0)
+        pc = self.setup.plant
+        reward, bad, tl, tr = velocity_step(
+            self._s, tl, tr, k * pc.T, self._faults, self._p, self._p_lost, hv, hw,
+            self._variant, self._field, pc.T, pc.substeps, self._commands[k + 1, 0],
+            self._commands[k + 1, 1], self.setup.sigma_v, self.setup.sigma_omega, self._obs,
+        )  # fmt: skip
+        self._k = k + 1
+        if self.render_mode is not None:
+            self._trail.append((self._s[0], self._s[1], self._s[2]))
+        truncated = self._k >= self.episode_steps and not bad
+        reward = float(reward) if np.isfinite(reward) else -1e6
+        return self._observation(), reward, bool(bad), truncated, self._info(tl, tr)
+
+    def render(self) -> np.ndarray | None:
+        """The robot and its trail over the surface map, (H, W, 3) uint8 (``rgb_array``)."""
+        if self.render_mode is None:
+            return None
+        from antislip.envs.render import render_robot
+
+        return render_robot(self.setup.plant.road, self._trail, self.setup.plant.params.b)
+
+    # -- helpers --------------------------------------------------------------------------------
+    def torques(self, action: Any) -> tuple[float, float]:
+        """The (tau_l, tau_r) [N m] an action asks for, clipped into the action space."""
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.shape != (2,):
+            raise AntislipInputError(f"action has shape {a.shape}; expected (2,)")
+        a = np.clip(a, -self.action_bound, self.action_bound)
+        scale = self.tau_max if self.normalize_actions else 1.0
+        return float(a[0] * scale), float(a[1] * scale)
+
+    @property
+    def state(self) -> np.ndarray:
+        """The whole plant state now (a copy; :func:`~antislip.model.integrate.state_size`)."""
+        return self._s.copy()
+
+    @property
+    def commands(self) -> np.ndarray:
+        """The commands (v_d, omega_d) of this episode at steps 0 .. episode_steps (a copy)."""
+        return self._commands.copy()
+
+    def _observation(self) -> np.ndarray:
+        hi = self.observation_bound
+        return np.clip(np.nan_to_num(self._obs, nan=0.0), -hi, hi)
+
+    def _info(self, tl: float, tr: float) -> dict[str, Any]:
+        return {"step": self._k, "tau_l": tl, "tau_r": tr}
+
+
+__all__ = ["EPISODE_STEPS", "SCHEDULES", "CommandSchedule", "VelocityEnv", "random_excitation"]
