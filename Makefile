@@ -45,6 +45,9 @@ bench: $(VENV)/.installed
 	$(BIN)/python bench/bench.py
 	MPLBACKEND=Agg $(BIN)/python bench/closed_loop.py
 	MPLBACKEND=Agg $(BIN)/python bench/suite.py
+	MPLBACKEND=Agg $(BIN)/python bench/longrun.py
+	$(BIN)/python bench/envs.py
+	MPLBACKEND=Agg $(BIN)/python bench/dask_sweep.py
 
 # numba's disk cache does not notice edits to a kernel's callees in other modules: after
 # changing a kernel, drop it.

@@ -64,6 +64,12 @@ nav:
       - What is trusted: security.md
       - Limits of the inputs: limits.md
       - Benchmark suite: suite.md
+      - The adaptive critic, paper and deploy: adaptive-critic.md
+      - The deploy critic's studies: adaptive-critic-study.md
+      - Long learning runs: long-runs.md
+      - Gymnasium environments: gymnasium.md
+      - Model-free RL against the adaptive critic: model-free.md
+      - Studies on Dask: distributed.md
   - API reference:
       - api/index.md
       - Helpers: api/helpers.md
@@ -72,4 +78,5 @@ nav:
       - Loops: api/loops.md
       - Experiments: api/experiments.md
       - App: api/app.md
+      - Environments: api/envs.md
       - Compatibility paths: api/compat.md

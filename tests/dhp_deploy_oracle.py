@@ -64,9 +64,7 @@ class OracleDeploy:
             out = pi_velocity_control(R[0], R[1], Rd[0], Rd[1], state, self.base_params)
             lim = self.base_params[6]
             return np.array(out), np.array([lim, lim])
-        out = traction_velocity_control(
-            R[0], R[1], Rd[0], Rd[1], wl, wr, state, self.base_params
-        )
+        out = traction_velocity_control(R[0], R[1], Rd[0], Rd[1], wl, wr, state, self.base_params)
         return np.array(out), np.array([state[TC_STATE_LIM_L], state[TC_STATE_LIM_R]])
 
     def step(self, v: float, omega: float, v_d: float, omega_d: float, wl: float, wr: float):
