@@ -34,6 +34,11 @@ def test_commands_cover_the_envelope_within_their_rates() -> None:
     assert np.any(np.diff(v) < 0.0)  # braking
 
 
+def test_a_bad_sampling_interval_is_refused() -> None:
+    with pytest.raises(AntislipInputError, match="^T = "):
+        excitation_commands(10, T=0.0)
+
+
 def test_commands_are_seeded() -> None:
     a = excitation_commands(5000, T, seed=1)
     assert np.array_equal(a, excitation_commands(5000, T, seed=1))

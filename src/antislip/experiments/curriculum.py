@@ -86,6 +86,7 @@ def excitation_commands(
     """``n`` x 2 commands (v_d [m/s], omega_d [rad/s]) drawn from ``curriculum``."""
     cur = curriculum or Curriculum()
     n = _validate.integer("steps", n, 1, _validate.MAX_RUN_STEPS)
+    T = _validate.in_range("T", T, *_validate.T_RANGE, unit="s")
     rng = np.random.default_rng(np.random.SeedSequence(_validate.seed("seed", seed)))
     out = np.empty((n, 2))
     now = np.zeros(2)
