@@ -73,7 +73,7 @@ def weights_file(
                 t.data["weights"],
                 f"learned with T = {loaded.T:g} s; this scenario samples at T = {T:g} s",
             )
-        fields = () if dhp is None else STRUCTURAL
+        fields: tuple[str, ...] = () if dhp is None else STRUCTURAL
         if dhp is not None and loaded.settings.preset != dhp.preset:
             fields = ("preset",)  # the rest follows from it
         differ = [
