@@ -13,7 +13,7 @@ import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -25,6 +25,7 @@ from antislip.control.posture import PostureParams
 from antislip.errors import AntislipInputError
 from antislip.loops.faults import NO_FAULTS, Faults
 from antislip.model.plant import PlantConfig
+from antislip.model.roads import FieldArrays
 
 
 @dataclass(frozen=True)
@@ -140,4 +141,37 @@ def disturbance_rows(plant: PlantConfig, n: int) -> np.ndarray:
     return plant.disturbance_sequence(n)
 
 
-__all__ = ["EnvSetup", "disturbance_rows", "env_setup"]
+class LoopArrays(NamedTuple):
+    """What the compiled step reads of a setup: packed plant parameters (before and after a
+    grip loss), packed faults, the road's arrays and the slip variant's code."""
+
+    params: np.ndarray
+    params_lost: np.ndarray
+    faults: np.ndarray
+    field: FieldArrays
+    variant: int
+
+
+def loop_arrays(setup: EnvSetup) -> LoopArrays:
+    """The arrays an environment hands to its compiled step, from ``setup``."""
+    pc = setup.plant
+    p = pc.params.packed()
+    lost = setup.faults.plant_params_after_loss(p)
+    return LoopArrays(p, lost, setup.faults.packed(), pc.road.arrays, pc.variant_code)
+
+
+def checked_render_mode(render_mode: str | None) -> str | None:
+    """``render_mode`` if it is None or ``"rgb_array"``; otherwise one line on what is allowed."""
+    if render_mode is not None and render_mode != "rgb_array":
+        raise AntislipInputError(f"render_mode = {render_mode!r}; allowed: 'rgb_array'")
+    return render_mode
+
+
+__all__ = [
+    "EnvSetup",
+    "LoopArrays",
+    "checked_render_mode",
+    "disturbance_rows",
+    "env_setup",
+    "loop_arrays",
+]

@@ -26,7 +26,7 @@ from gymnasium import spaces
 from antislip import _validate
 from antislip.control.posture import posture_rule_base
 from antislip.envs.kernel import track_observe, track_step
-from antislip.envs.setup import disturbance_rows, env_setup
+from antislip.envs.setup import checked_render_mode, disturbance_rows, env_setup, loop_arrays
 from antislip.errors import AntislipInputError
 from antislip.loops.runner import initial_plant_state
 from antislip.model.integrate import OMEGA_BOUND, TYRE, V_BOUND, WHEEL_BOUND
@@ -77,16 +77,10 @@ class TrackEnv(gym.Env[np.ndarray, np.ndarray]):
         self.tau_max = _validate.positive(
             "tau_max", self.setup.tau_max if tau_max is None else tau_max
         )
-        if render_mode is not None and render_mode != "rgb_array":
-            raise AntislipInputError(f"render_mode = {render_mode!r}; allowed: 'rgb_array'")
-        self.render_mode = render_mode
+        self.render_mode = checked_render_mode(render_mode)
         self.normalize_actions = bool(normalize_actions)
         pc = self.setup.plant
-        self._p = pc.params.packed()
-        self._p_lost = self.setup.faults.plant_params_after_loss(self._p)
-        self._faults = self.setup.faults.packed()
-        self._field = pc.road.arrays
-        self._variant = pc.variant_code
+        self._p, self._p_lost, self._faults, self._field, self._variant = loop_arrays(self.setup)
         self._path = self.setup.path.packed()
         self._posture = self.setup.posture.packed()
         self._prb = posture_rule_base().arrays

@@ -42,7 +42,13 @@ from antislip import _validate
 from antislip.app.inputs import read_command_csv
 from antislip.app.schema import SIMULATION1_COMMANDS
 from antislip.envs.kernel import observe, velocity_step
-from antislip.envs.setup import EnvSetup, disturbance_rows, env_setup
+from antislip.envs.setup import (
+    EnvSetup,
+    checked_render_mode,
+    disturbance_rows,
+    env_setup,
+    loop_arrays,
+)
 from antislip.errors import AntislipInputError
 from antislip.experiments.learning import simulation1_commands
 from antislip.loops.runner import initial_plant_state
@@ -183,16 +189,10 @@ class VelocityEnv(gym.Env[np.ndarray, np.ndarray]):
         self.tau_max = _validate.positive(
             "tau_max", self.setup.tau_max if tau_max is None else tau_max
         )
-        if render_mode is not None and render_mode != "rgb_array":
-            raise AntislipInputError(f"render_mode = {render_mode!r}; allowed: 'rgb_array'")
-        self.render_mode = render_mode
+        self.render_mode = checked_render_mode(render_mode)
         self.normalize_actions = bool(normalize_actions)
         pc = self.setup.plant
-        self._p = pc.params.packed()
-        self._p_lost = self.setup.faults.plant_params_after_loss(self._p)
-        self._faults = self.setup.faults.packed()
-        self._field = pc.road.arrays
-        self._variant = pc.variant_code
+        self._p, self._p_lost, self._faults, self._field, self._variant = loop_arrays(self.setup)
         self._dist = disturbance_rows(pc, self.episode_steps)
         bound = self.tau_max if not self.normalize_actions else 1.0
         self.action_space = spaces.Box(-bound, bound, shape=(2,), dtype=np.float64)
