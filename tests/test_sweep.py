@@ -163,6 +163,23 @@ def test_a_track_sweep_pretrains_dhp_on_the_worker(tmp_path):
     assert res.summary[0].tobytes() != res.summary[1].tobytes()
 
 
+@pytest.mark.parametrize("preset", ["paper", "deploy"])
+def test_a_sweep_pretrains_as_track_does(preset):
+    """A point's pretrained controller is the one ``antislip track`` drives: Simulation 1
+    for the paper preset, the excitation curriculum on the design plant for deploy."""
+    from antislip.app.runner import _dhp_controller
+    from antislip.experiments.sweep import _pretrained
+
+    sets = {"controller.name": "dhp", "controller.pretrain_steps": 200, "plant.variant": "tyre"}
+    sets["controller.dhp.preset"] = preset
+    plan = plan_points(parse_grid(["seed=3"]), kind="track", sets=sets)
+    (point,) = plan.points
+    assert point.pretrain is not None
+    scn = load_scenario(None, {"kind": "track", "seed": 3, **sets})
+    want = _dhp_controller(scn, quiet=True).state
+    assert np.array_equal(_pretrained(point.pretrain, {}).state0, want)
+
+
 @pytest.mark.parametrize(
     "extra, match",
     [
@@ -174,6 +191,7 @@ def test_a_track_sweep_pretrains_dhp_on_the_worker(tmp_path):
         (["--kind", "simulate"], "allowed: learn, track"),
         (["--dask", "local:x"], "local:N needs N workers"),
         (["--chunk", "0"], "chunk"),
+        (["--dask", "local:2", "--threads", "0"], "threads = 0"),
     ],
 )
 def test_bad_sweeps_end_in_one_line(tmp_path, capsys, extra, match):

@@ -326,6 +326,10 @@ def run_scenario(
 
     if threads is not None and dask is None:  # a Dask worker checks its own thread count
         _check_threads(threads)
+    elif threads is not None:  # ... within what this machine cannot know: at least 1
+        from antislip import _validate
+
+        _validate.integer("threads", threads, 1, 1 << 20)
     kind = scenario.kind
     try:
         # The reproduction stages and lists its own files; the lock and scenario.toml are ours.

@@ -107,7 +107,7 @@ def point_of(scn: Scenario, loaded: dict[str, DHPController] | None = None) -> S
     pretrain = None
     if ctl.name == "dhp" and ctl.weights is None and ctl.pretrain_steps > 0:
         pc = PlantConfig(params=scn.vehicle, T=scn.T, substeps=scn.substeps)
-        pretrain = Pretrain(scn.seed, ctl.pretrain_steps, ctl.dhp, pc)
+        pretrain = Pretrain(scn.seed, ctl.pretrain_steps, ctl.dhp, pc, scn.variant)
     return SweepPoint(BatchRun(spec, plant, "tracking", faults=scn.faults), tracking, pretrain)
 
 
@@ -190,6 +190,8 @@ def sweep_command(
 
     if threads is not None and dask is None:
         _validate.thread_count("threads", threads)
+    elif threads is not None:  # a worker's own cores are not this machine's: at least 1
+        _validate.integer("threads", threads, 1, 1 << 20)
     plan = plan_points(grid, scenario, sets, kind, chunk)
     with ResultFolder(out) as rf:
         bar = ProgressBar("sweep", enabled=False if quiet else None)

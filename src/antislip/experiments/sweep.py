@@ -152,7 +152,8 @@ def parse_grid(texts: Sequence[str]) -> Grid:
 
 @dataclass(frozen=True)
 class Pretrain:
-    """Simulation 1 that a point's DHP controller learns from before it drives (``track``).
+    """The pretraining a point's DHP controller learns from before it drives (``track``):
+    Simulation 1, or the excitation curriculum for the deploy preset.
 
     Run where the chunk runs (on its worker), once for each distinct pretraining a chunk has.
     """
@@ -161,6 +162,9 @@ class Pretrain:
     steps: int
     settings: DHPSettings
     plant: PlantConfig
+    #: The scenario's slip variant: a deploy critic pretrains on the curriculum on its design
+    #: plant (experiments.curriculum.pretrained_deploy), as ``antislip track`` does.
+    variant: str = "paper"
 
 
 @dataclass(frozen=True)
@@ -261,7 +265,14 @@ def _pretrained(pre: Pretrain, cache: dict[Pretrain, VelocityControllerSpec]) ->
     from antislip.experiments.learning import simulation1
 
     if pre not in cache:
-        ctrl, run = simulation1(pre.seed, pre.steps, pre.settings, pre.plant)
+        if pre.settings.preset == "deploy":
+            from antislip.experiments.curriculum import pretrained_deploy
+
+            ctrl, run = pretrained_deploy(
+                pre.settings, pre.plant, pre.variant, pre.steps, pre.seed
+            )
+        else:
+            ctrl, run = simulation1(pre.seed, pre.steps, pre.settings, pre.plant)
         if run.status != "ok":
             raise AntislipInputError(
                 f"seed {pre.seed}: the pretraining (controller.pretrain_steps) "
