@@ -19,9 +19,10 @@ compared with the old set: every array and value the old set held was identical 
 PI runs'. It was regenerated a second time for issue 11: the adaptive critic's settings
 gained the deploy preset's fields (at their paper defaults in every case here; they appear in
 ``metrics.json`` and in the settings the weights files carry), ``reproduce`` writes the deploy
-critic beside the paper's (a new ``deploy`` entry of ``metrics.json``), and Monte Carlo
-studies keep their finished chunks (``chunks/``, issue 13). Before it, every array and value
-the old set held was compared with the new files and found identical (new keys only).
+critic beside the paper's (a new ``deploy`` entry of ``metrics.json``). Before it, every
+array and value the old set held was compared with the new files and found identical (new
+keys only). Monte Carlo studies now keep their finished chunks (``chunks/``, issue 13): the
+set leaves them out, as restart data hashed with the code that wrote them.
 """
 
 from __future__ import annotations
@@ -184,8 +185,13 @@ def run_case(name: str, folder: Path) -> Path:
 
 
 def kept_files(folder: Path) -> list[Path]:
-    """The result files of an output folder that the golden set keeps, sorted."""
-    return sorted(p for p in folder.rglob("*") if p.is_file() and p.suffix in KEPT)
+    """The result files of an output folder that the golden set keeps, sorted (a study's
+    chunks/ are its restart data, hashed with the code that wrote them: not results)."""
+    return sorted(
+        p
+        for p in folder.rglob("*")
+        if p.is_file() and p.suffix in KEPT and "chunks" not in p.relative_to(folder).parts
+    )
 
 
 def main() -> int:

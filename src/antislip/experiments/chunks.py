@@ -18,6 +18,7 @@ truncated or damaged file, a wrong shape) is run again.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import re
@@ -44,12 +45,28 @@ def study_hash(definition: Mapping[str, Any]) -> str:
     """SHA-256 (hex) of a study's definition, as its JSON result text (keys sorted).
 
     The definition holds everything that decides the results (each run's resolved setup,
-    the chunk boundaries) and the engine's summary layout, so a changed study, or the same
-    study read by an engine that keeps other summaries, gets another hash.
+    the chunk boundaries), beside the engine's summary layout and :func:`code_digest`, so a
+    changed study, or the same study read by an engine that keeps other summaries or
+    computes them differently, gets another hash.
     """
     full = {"format": FORMAT, "version": VERSION, "summary_fields": list(SUMMARY_FIELDS)}
+    full["code"] = code_digest()
     full["definition"] = dict(definition)
     return hashlib.sha256(json_text(full).encode()).hexdigest()
+
+
+@functools.cache
+def code_digest() -> str:
+    """SHA-256 (hex) of the sources that compute a run's results (``model``, ``control``,
+    ``loops``), so that chunks a changed engine would compute differently are not mixed
+    with its own: a store written before an edit of the physics is refused."""
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256()
+    for layer in ("model", "control", "loops"):
+        for path in sorted((root / layer).glob("*.py")):
+            h.update(f"{layer}/{path.name}\n".encode())
+            h.update(path.read_bytes())
+    return h.hexdigest()
 
 
 def file_digest(path: str | os.PathLike[str], limit: int = 1 << 32) -> str:
