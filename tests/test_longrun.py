@@ -227,24 +227,31 @@ def test_resume_without_a_checkpoint_is_one_clear_error(tmp_path: Path) -> None:
 def test_a_run_resumed_from_its_last_checkpoint_ends_as_it_did(tmp_path: Path) -> None:
     opts = LongRunOptions(checkpoint_every=300, chunk=100, max_points=50)
     whole = DHPController(seed=5)
-    learn_streaming(whole, PlantConfig(), 1000, simulation1_source(T), tmp_path, tmp_path,
-                    faults=FAULTS, options=opts)  # fmt: skip
+    plant = PlantConfig(disturbance=(0.5, 0.2), seed=3)  # its stream resumes too
+    done = learn_streaming(whole, plant, 1000, simulation1_source(T), tmp_path, tmp_path,
+                           faults=FAULTS, options=opts)  # fmt: skip
     first = read_npz(tmp_path / "run.npz")
     ckpt = tmp_path / RUN_DIR / "checkpoint.npz"
     arrays, meta = read_checkpoint(ckpt)
     assert int(arrays["k"]) == 900  # the last one before the end
     again = DHPController(seed=5)
     resumed = dataclasses.replace(opts, resume=True)
-    res = learn_streaming(again, PlantConfig(), 1000, simulation1_source(T), tmp_path,
+    res = learn_streaming(again, plant, 1000, simulation1_source(T), tmp_path,
                           tmp_path / "s", faults=FAULTS, options=resumed)  # fmt: skip
     assert res.ending == "ok" and np.array_equal(again.state, whole.state)
     second = read_npz(tmp_path / "s" / "run.npz")
     assert all(np.array_equal(first[n], second[n]) for n in first)
+    assert res.run.metrics == done.run.metrics  # the sums and the settling step resumed too
+    # the same run resumed with another thinning: its kept rows would mean something else
+    other = dataclasses.replace(resumed, max_points=60)
+    with pytest.raises(AntislipInputError, match="the checkpoint was written for"):
+        learn_streaming(DHPController(seed=5), plant, 1000, simulation1_source(T), tmp_path,
+                        tmp_path / "u", faults=FAULTS, options=other)  # fmt: skip
     # a checkpoint with a good checksum but the state of another controller: one line
     arrays["controller_state"] = arrays["controller_state"][:-1]
     write_checkpoint(
         ckpt, arrays, {k: v for k, v in meta.items() if k not in ("format", "version")}
     )
     with pytest.raises(AntislipInputError, match="not a checkpoint of this run"):
-        learn_streaming(DHPController(seed=5), PlantConfig(), 1000, simulation1_source(T),
+        learn_streaming(DHPController(seed=5), plant, 1000, simulation1_source(T),
                         tmp_path, tmp_path / "t", faults=FAULTS, options=resumed)  # fmt: skip

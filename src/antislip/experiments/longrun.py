@@ -259,6 +259,8 @@ def learn_streaming(
     stride = -(-steps // opts.max_points)
     n_samples = -(-steps // dec)
     wstride = -(-n_samples // opts.max_weight_points)
+    # What a checkpoint's kept rows and sums mean; a resume with another layout is refused.
+    layout = {"steps": steps, "decimation": dec, "stride": stride, "weight_stride": wstride}
     sums = ErrorSums(SETTLE_FROM, EARLY_STEPS)
     settle = SettleTracker(dec, N_WEIGHTS)
     series = Thinned(LEARNING_SERIES, steps, stride)
@@ -274,6 +276,10 @@ def learn_streaming(
         if not ckpt.exists():
             raise AntislipInputError(f"{folder}: no checkpoint to resume from ({ckpt})")
         arrays, meta = read_checkpoint(ckpt)
+        if meta.get("layout", layout) != layout:  # what the kept rows and the sums mean
+            raise AntislipInputError(
+                f"{ckpt}: the checkpoint was written for {meta['layout']}; this run has {layout}"
+            )
         if meta.get("identity") != identity:
             raise AntislipInputError(
                 f"{ckpt}: the checkpoint belongs to another run (its scenario differs)"
@@ -314,6 +320,7 @@ def learn_streaming(
         arrays.update({f"series.{n}": a for n, a in series.state().items()})
         arrays.update({f"weights.{n}": a for n, a in weights.state().items()})
         meta = {"identity": identity, "chunk": chunk, "full_log": full_log}
+        meta["layout"] = layout
         meta["streams"] = streams.state()
         if not (work / SCENARIO_COPY).exists():  # what a resume reads back, first
             for name, data in (inputs or {}).items():
