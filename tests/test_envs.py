@@ -260,3 +260,18 @@ def test_render_draws_the_robot_over_the_surface_map(cls: type) -> None:
     assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
     assert len(np.unique(frame.reshape(-1, 3), axis=0)) > 10  # a map, not a blank frame
     assert cls().render() is None
+
+
+@pytest.mark.parametrize("cls", [VelocityEnv, TrackEnv])
+def test_a_finished_episode_and_a_nan_action_are_refused_in_one_line(cls: type) -> None:
+    env = cls() if cls is TrackEnv else cls(episode_steps=3)
+    env.reset(seed=0)
+    with pytest.raises(AntislipInputError, match="is not finite"):
+        env.step(np.array([np.nan, 0.0]))
+    truncated = terminated = False
+    while not (truncated or terminated):
+        _, _, terminated, truncated, _ = env.step(np.zeros(2))
+    with pytest.raises(AntislipInputError, match="episode has ended"):
+        env.step(np.zeros(2))
+    env.reset(seed=0)
+    env.step(np.zeros(2))  # a reset starts the next one

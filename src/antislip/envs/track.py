@@ -96,6 +96,7 @@ class TrackEnv(gym.Env[np.ndarray, np.ndarray]):
         self._obs = np.zeros(len(hi))
         self._s = initial_plant_state(None, pc)
         self._k = 0
+        self._ended = False
         self._trail: list[tuple[float, float, float]] = []
 
     def reset(
@@ -105,15 +106,20 @@ class TrackEnv(gym.Env[np.ndarray, np.ndarray]):
         super().reset(seed=seed)
         self._s = initial_plant_state(None, self.setup.plant)
         self._k = 0
+        self._ended = False
         self._trail = [(self._s[0], self._s[1], self._s[2])]
         track_observe(self._s, 0.0, self._path, self._posture, self._prb, self._variant, self._obs)
         return self._observation(), {"step": 0, "distance": 0.0}
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Hold the torques of ``action`` over one sampling interval (module docstring)."""
+        if self._ended:
+            raise AntislipInputError("the episode has ended (terminated or truncated): reset()")
         a = np.asarray(action, dtype=np.float64).reshape(-1)
         if a.shape != (2,):
             raise AntislipInputError(f"action has shape {a.shape}; expected (2,)")
+        if not np.all(np.isfinite(a)):
+            raise AntislipInputError(f"action {a.tolist()} is not finite")
         a = np.clip(a, -self.action_bound, self.action_bound)
         scale = self.tau_max if self.normalize_actions else 1.0
         k = self._k
@@ -132,6 +138,7 @@ class TrackEnv(gym.Env[np.ndarray, np.ndarray]):
         truncated = self._k >= self.episode_steps and not bad
         reward = float(reward) if np.isfinite(reward) else -1e6
         info = {"step": self._k, "distance": float(d), "tau_l": tl, "tau_r": tr}
+        self._ended = bool(bad) or truncated
         return self._observation(), reward, bool(bad), truncated, info
 
     def render(self) -> np.ndarray | None:

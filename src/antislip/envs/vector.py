@@ -138,6 +138,8 @@ class VelocityVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         a = np.asarray(actions, dtype=np.float64)
         if a.shape != (self.num_envs, 2):
             raise AntislipInputError(f"actions have shape {a.shape}; expected ({self.num_envs}, 2)")
+        if not np.all(np.isfinite(a)):
+            raise AntislipInputError("actions hold a value that is not finite")
         t = self.template
         scale = t.tau_max if t.normalize_actions else 1.0
         torques = np.clip(a, -t.action_bound, t.action_bound) * scale

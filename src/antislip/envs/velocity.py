@@ -204,6 +204,7 @@ class VelocityEnv(gym.Env[np.ndarray, np.ndarray]):
         self._s = initial_plant_state(None, pc)
         self._commands = np.zeros((self.episode_steps + 1, 2))
         self._k = 0
+        self._ended = False
         self._trail: list[tuple[float, float, float]] = []
 
     # -- the Gymnasium API ----------------------------------------------------------------------
@@ -215,12 +216,15 @@ class VelocityEnv(gym.Env[np.ndarray, np.ndarray]):
         self._s = initial_plant_state(None, self.setup.plant)
         self._commands = self.schedule.draw(self.np_random)
         self._k = 0
+        self._ended = False
         self._trail = [(self._s[0], self._s[1], self._s[2])]
         observe(self._s, self._commands[0, 0], self._commands[0, 1], self._variant, self._obs)
         return self._observation(), self._info(np.nan, np.nan)
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Hold the torques of ``action`` over one sampling interval; see the module docstring."""
+        if self._ended:
+            raise AntislipInputError("the episode has ended (terminated or truncated): reset()")
         tl, tr = self.torques(action)
         k = self._k
         hv, hw = (self._dist[k, 0], self._dist[k, 1]) if self._dist.shape[0] else (0.0, 0.0)
@@ -235,6 +239,7 @@ class VelocityEnv(gym.Env[np.ndarray, np.ndarray]):
             self._trail.append((self._s[0], self._s[1], self._s[2]))
         truncated = self._k >= self.episode_steps and not bad
         reward = float(reward) if np.isfinite(reward) else -1e6
+        self._ended = bool(bad) or truncated
         return self._observation(), reward, bool(bad), truncated, self._info(tl, tr)
 
     def render(self) -> np.ndarray | None:
@@ -251,6 +256,8 @@ class VelocityEnv(gym.Env[np.ndarray, np.ndarray]):
         a = np.asarray(action, dtype=np.float64).reshape(-1)
         if a.shape != (2,):
             raise AntislipInputError(f"action has shape {a.shape}; expected (2,)")
+        if not np.all(np.isfinite(a)):
+            raise AntislipInputError(f"action {a.tolist()} is not finite")
         a = np.clip(a, -self.action_bound, self.action_bound)
         scale = self.tau_max if self.normalize_actions else 1.0
         return float(a[0] * scale), float(a[1] * scale)
