@@ -268,9 +268,7 @@ def _pretrained(pre: Pretrain, cache: dict[Pretrain, VelocityControllerSpec]) ->
         if pre.settings.preset == "deploy":
             from antislip.experiments.curriculum import pretrained_deploy
 
-            ctrl, run = pretrained_deploy(
-                pre.settings, pre.plant, pre.variant, pre.steps, pre.seed
-            )
+            ctrl, run = pretrained_deploy(pre.settings, pre.plant, pre.variant, pre.steps, pre.seed)
         else:
             ctrl, run = simulation1(pre.seed, pre.steps, pre.settings, pre.plant)
         if run.status != "ok":
