@@ -7,7 +7,7 @@ except those the layout redesign retired (:data:`RETIRED`), which raise an
 """
 
 from antislip._compat import retired_attribute
-from antislip.control.dhp_controller import (
+from antislip.control.dhp import (
     C_ALPHA,
     C_COV_MAX,
     C_ETA,
@@ -20,25 +20,26 @@ from antislip.control.dhp_controller import (
     C_TAU_MAX,
     MODEL_FIXED,
     MODEL_RLS,
-    MODELS,
     N_CONFIG,
     N_STATE,
-    N_THETA,
-    N_WEIGHTS,
-    NETWORK_SHAPES,
     S_COV,
     S_K,
     S_THETA,
     S_WA,
     S_WC,
     S_WV,
+)
+from antislip.control.dhp_controller import (
+    MODELS,
+    NETWORK_SHAPES,
     WEIGHTS_FORMAT,
     WEIGHTS_VERSION,
     DHPController,
     DHPSettings,
     initial_state,
 )
-from antislip.control.networks import N_HIDDEN, N_IN, N_OUT
+from antislip.control.networks import N_HIDDEN, N_IN, N_OUT, N_WEIGHTS
+from antislip.control.vehicle_model import N_THETA
 
 #: Names of the flat layout that the redesign retired (index constants of the old logs,
 #: the four loops that became one kernel); see ``docs/api/compat.md``.

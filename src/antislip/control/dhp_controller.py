@@ -17,16 +17,8 @@ import numpy as np
 from antislip import _validate
 from antislip.control.baselines import PI_T, PI_TAU_MAX
 from antislip.control.dhp import (
-    C_ALPHA,
-    C_COV_MAX,
-    C_ETA,
-    C_FORGET,
-    C_GAMMA,
     C_MODEL,
     C_PERIOD,
-    C_SIGMA_V,
-    C_SIGMA_W,
-    C_TAU_MAX,
     MODEL_FIXED,
     MODEL_RLS,
     N_CONFIG,
@@ -49,16 +41,8 @@ from antislip.control.dhp_deploy import (
     N_DEPLOY_STATE,
     P_BASE,
     P_BASE_PARAMS,
-    P_GAIN_HI,
-    P_GAIN_LO,
     P_INPUTS,
-    P_KC_V,
-    P_KC_W,
-    P_KE_V,
-    P_KE_W,
     P_NORMALIZED,
-    P_RHO_U,
-    P_W_BOUND,
     S_BASE,
     S_FROZEN,
     S_FROZEN_AT,
@@ -66,9 +50,11 @@ from antislip.control.dhp_deploy import (
 )
 from antislip.control.dhp_settings import (
     CHOICES,
+    DEPLOY_ENTRIES,
     DEPLOY_FIELDS,
     DEPLOY_SETTINGS,
     MODELS,
+    PAPER_ENTRIES,
     PRESETS,
     SETTING_RANGES,
     DHPSettings,
@@ -318,15 +304,10 @@ def check_packed(cfg: np.ndarray, state: np.ndarray, code: int | None = None) ->
             f"DHP controller code {code} runs the {want} kernel; its params are packed for "
             f"the {'deploy' if deploy else 'paper'} one"
         )
-    p, at = float(cfg[C_PERIOD]), {"torque_limit": C_TAU_MAX, "forgetting": C_FORGET}
-    at.update(sigma_v=C_SIGMA_V, sigma_omega=C_SIGMA_W, gamma=C_GAMMA, alpha=C_ALPHA, eta=C_ETA)
-    values: dict[str, Any] = {k: float(cfg[i]) for k, i in (*at.items(), ("cov_max", C_COV_MAX))}
+    p = float(cfg[C_PERIOD])
+    entries = {**PAPER_ENTRIES, **(DEPLOY_ENTRIES if deploy else {})}
+    values: dict[str, Any] = {k: float(cfg[i]) for k, i in entries.items()}
     if deploy:
-        scales = {"error_scale_v": P_KE_V, "error_scale_omega": P_KE_W}
-        scales.update(command_scale_v=P_KC_V, command_scale_omega=P_KC_W)
-        scales.update(torque_penalty=P_RHO_U, weight_bound=P_W_BOUND)
-        scales.update(gain_floor=P_GAIN_LO, gain_ceiling=P_GAIN_HI)
-        values.update({k: float(cfg[i]) for k, i in scales.items()})
         values["preset"] = "deploy"
         if cfg[P_INPUTS] not in (INPUTS_RAW, INPUTS_ERROR) or cfg[P_NORMALIZED] not in (0, 1):
             raise AntislipInputError("DHP controller params: bad deploy switches")

@@ -107,6 +107,18 @@ DEPLOY_FIELDS = (
     "base", "base_design", "torque_penalty", "normalized", "weight_bound", "gain_floor",
     "gain_ceiling",
 )  # fmt: skip
+#: Each numeric setting's entry in a packed config: the paper kernel's (``C_*``), and those
+#: the deploy kernel reads beyond them (``P_*``). Packing and :func:`~antislip.control.
+#: dhp_controller.check_packed`'s reading back both go by these maps.
+PAPER_ENTRIES: dict[str, int] = {
+    "sigma_v": C_SIGMA_V, "sigma_omega": C_SIGMA_W, "gamma": C_GAMMA, "alpha": C_ALPHA,
+    "eta": C_ETA, "torque_limit": C_TAU_MAX, "forgetting": C_FORGET, "cov_max": C_COV_MAX,
+}  # fmt: skip
+DEPLOY_ENTRIES: dict[str, int] = {
+    "error_scale_v": P_KE_V, "error_scale_omega": P_KE_W, "command_scale_v": P_KC_V,
+    "command_scale_omega": P_KC_W, "torque_penalty": P_RHO_U, "weight_bound": P_W_BOUND,
+    "gain_floor": P_GAIN_LO, "gain_ceiling": P_GAIN_HI,
+}  # fmt: skip
 #: Steps of the deploy critic's pretraining on the excitation curriculum (300 s at T = 0.01 s;
 #: antislip.experiments.curriculum).
 DEPLOY_PRETRAIN_STEPS = 30_000
@@ -287,16 +299,10 @@ class DHPSettings:
 
     def _paper_packed(self) -> np.ndarray:
         cfg = np.zeros(N_CONFIG)
-        cfg[C_SIGMA_V] = self.sigma_v
-        cfg[C_SIGMA_W] = self.sigma_omega
-        cfg[C_GAMMA] = self.gamma
-        cfg[C_ALPHA] = self.alpha
-        cfg[C_ETA] = self.eta
+        for name, i in PAPER_ENTRIES.items():
+            cfg[i] = getattr(self, name)
         cfg[C_PERIOD] = self.copy_period
-        cfg[C_TAU_MAX] = self.torque_limit
         cfg[C_MODEL] = MODELS[self.model]
-        cfg[C_FORGET] = self.forgetting
-        cfg[C_COV_MAX] = self.cov_max
         return cfg
 
     def to_dict(self) -> dict[str, Any]:
@@ -331,17 +337,11 @@ def deploy_packed(
     baseline."""
     cfg = np.zeros(N_DEPLOY_CONFIG)
     cfg[:N_CONFIG] = paper
+    for name, i in DEPLOY_ENTRIES.items():
+        cfg[i] = getattr(settings, name)
     cfg[P_INPUTS] = INPUTS_ERROR if settings.inputs == "error" else INPUTS_RAW
-    cfg[P_KE_V] = settings.error_scale_v
-    cfg[P_KE_W] = settings.error_scale_omega
-    cfg[P_KC_V] = settings.command_scale_v
-    cfg[P_KC_W] = settings.command_scale_omega
-    cfg[P_RHO_U] = settings.torque_penalty
-    cfg[P_W_BOUND] = settings.weight_bound
     cfg[P_NORMALIZED] = 1.0 if settings.normalized else 0.0
     cfg[P_BASE] = {"none": BASE_NONE, "pi": BASE_PI, "traction": BASE_TRACTION}[settings.base]
-    cfg[P_GAIN_LO] = settings.gain_floor
-    cfg[P_GAIN_HI] = settings.gain_ceiling
     vp = vehicle or VehicleParams()
     cfg[P_THETA0 : P_THETA0 + 2 * N_THETA] = nominal_theta(vp, T).ravel()
     pi, limiter = base_designs(settings)
