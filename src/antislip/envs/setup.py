@@ -160,6 +160,21 @@ def loop_arrays(setup: EnvSetup) -> LoopArrays:
     return LoopArrays(p, lost, setup.faults.packed(), pc.road.arrays, pc.variant_code)
 
 
+def action_torques(
+    action: Any, bound: float, tau_max: float, normalized: bool
+) -> tuple[float, float]:
+    """The (tau_l, tau_r) [N m] an action asks for: checked (two finite numbers), clipped into
+    ``[-bound, bound]`` and, for a normalised action, scaled by ``tau_max``."""
+    a = np.asarray(action, dtype=np.float64).reshape(-1)
+    if a.shape != (2,):
+        raise AntislipInputError(f"action has shape {a.shape}; expected (2,)")
+    if not np.all(np.isfinite(a)):
+        raise AntislipInputError(f"action {a.tolist()} is not finite")
+    a = np.clip(a, -bound, bound)
+    scale = tau_max if normalized else 1.0
+    return float(a[0] * scale), float(a[1] * scale)
+
+
 def checked_render_mode(render_mode: str | None) -> str | None:
     """``render_mode`` if it is None or ``"rgb_array"``; otherwise one line on what is allowed."""
     if render_mode is not None and render_mode != "rgb_array":
@@ -169,6 +184,7 @@ def checked_render_mode(render_mode: str | None) -> str | None:
 
 __all__ = [
     "EnvSetup",
+    "action_torques",
     "LoopArrays",
     "checked_render_mode",
     "disturbance_rows",

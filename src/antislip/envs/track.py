@@ -26,7 +26,13 @@ from gymnasium import spaces
 from antislip import _validate
 from antislip.control.posture import posture_rule_base
 from antislip.envs.kernel import track_observe, track_step
-from antislip.envs.setup import checked_render_mode, disturbance_rows, env_setup, loop_arrays
+from antislip.envs.setup import (
+    action_torques,
+    checked_render_mode,
+    disturbance_rows,
+    env_setup,
+    loop_arrays,
+)
 from antislip.errors import AntislipInputError
 from antislip.loops.runner import initial_plant_state
 from antislip.model.integrate import OMEGA_BOUND, TYRE, V_BOUND, WHEEL_BOUND
@@ -115,18 +121,12 @@ class TrackEnv(gym.Env[np.ndarray, np.ndarray]):
         """Hold the torques of ``action`` over one sampling interval (module docstring)."""
         if self._ended:
             raise AntislipInputError("the episode has ended (terminated or truncated): reset()")
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
-        if a.shape != (2,):
-            raise AntislipInputError(f"action has shape {a.shape}; expected (2,)")
-        if not np.all(np.isfinite(a)):
-            raise AntislipInputError(f"action {a.tolist()} is not finite")
-        a = np.clip(a, -self.action_bound, self.action_bound)
-        scale = self.tau_max if self.normalize_actions else 1.0
+        tl, tr = action_torques(action, self.action_bound, self.tau_max, self.normalize_actions)
         k = self._k
         hv, hw = (self._dist[k, 0], self._dist[k, 1]) if self._dist.shape[0] else (0.0, 0.0)
         pc = self.setup.plant
         reward, bad, d, tl, tr = track_step(
-            self._s, float(a[0] * scale), float(a[1] * scale), k * pc.T, (k + 1) * pc.T,
+            self._s, tl, tr, k * pc.T, (k + 1) * pc.T,
             self._faults, self._p,
             self._p_lost, hv, hw, self._variant, self._field, pc.T, pc.substeps, self._path,
             self._posture, self._prb, self.setup.sigma_v, self.setup.sigma_omega, self.w_dist,

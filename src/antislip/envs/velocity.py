@@ -44,6 +44,7 @@ from antislip.app.schema import SIMULATION1_COMMANDS
 from antislip.envs.kernel import observe, velocity_step
 from antislip.envs.setup import (
     EnvSetup,
+    action_torques,
     checked_render_mode,
     disturbance_rows,
     env_setup,
@@ -253,14 +254,7 @@ class VelocityEnv(gym.Env[np.ndarray, np.ndarray]):
     # -- helpers --------------------------------------------------------------------------------
     def torques(self, action: Any) -> tuple[float, float]:
         """The (tau_l, tau_r) [N m] an action asks for, clipped into the action space."""
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
-        if a.shape != (2,):
-            raise AntislipInputError(f"action has shape {a.shape}; expected (2,)")
-        if not np.all(np.isfinite(a)):
-            raise AntislipInputError(f"action {a.tolist()} is not finite")
-        a = np.clip(a, -self.action_bound, self.action_bound)
-        scale = self.tau_max if self.normalize_actions else 1.0
-        return float(a[0] * scale), float(a[1] * scale)
+        return action_torques(action, self.action_bound, self.tau_max, self.normalize_actions)
 
     @property
     def state(self) -> np.ndarray:
