@@ -65,6 +65,7 @@ from antislip.app.validation import (
 )
 from antislip.control.baselines import FuzzyVelocityParams, PIParams
 from antislip.control.dhp_controller import DHPSettings
+from antislip.control.dhp_settings import DEPLOY_PRETRAIN_STEPS
 from antislip.control.gains import (
     DESIGNED_FUZZY,
     DESIGNED_PI,
@@ -74,7 +75,6 @@ from antislip.control.gains import (
 from antislip.control.path import PathParams
 from antislip.control.posture import PostureParams
 from antislip.errors import AntislipInputError
-from antislip.experiments.curriculum import DEPLOY_PRETRAIN_STEPS
 from antislip.loops.faults import NO_FAULTS, WHEELS, Faults
 from antislip.model.params import VARIANTS, VehicleParams
 from antislip.model.plant import PlantConfig

@@ -146,7 +146,8 @@ def run_deploy(cfg: ReproduceConfig, progress: Callable[[str], None]) -> dict[st
     """The deploy critic (docs/adaptive-critic.md) beside the paper's: per variant, pretrained
     on the excitation curriculum (seed ``cfg.seed``) on the no-slip road, then on each road.
 
-    Returns variant -> {"pretraining": status text, "runs": road -> RunResult}.
+    Returns variant -> {"settings": the critic's DHPSettings, "pretraining": status text,
+    "runs": road -> RunResult}.
     """
     from antislip.experiments.curriculum import DEPLOY_PRETRAIN_STEPS, pretrained_deploy
 
@@ -162,7 +163,7 @@ def run_deploy(cfg: ReproduceConfig, progress: Callable[[str], None]) -> dict[st
             for rd in ROADS:
                 plant = PlantConfig(params=cfg.params, variant=variant, road=road(rd))
                 runs[rd] = track(spec, TrackingConfig(plant=plant))
-        out[variant] = {"pretraining": run.status_text, "runs": runs}
+        out[variant] = {"settings": st, "pretraining": run.status_text, "runs": runs}
     return out
 
 
@@ -171,7 +172,7 @@ def deploy_metrics(deploy: dict[str, dict[str, Any]]) -> dict[str, Any]:
     :func:`~antislip.experiments.metrics.tracking_summary`."""
     return {
         variant: {
-            "preset": DHPSettings.from_preset("deploy", variant).to_dict(),
+            "preset": d["settings"].to_dict(),
             "pretraining": d["pretraining"],
             "roads": {rd: tracking_summary(r) for rd, r in d["runs"].items()},
         }
