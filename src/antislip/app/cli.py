@@ -343,6 +343,10 @@ def _main(argv: Sequence[str] | None) -> int:
                 code = _cmd_suite(args)
             elif args.command == "sweep":
                 code = _cmd_sweep(args)
+            elif args.command == "export":
+                from antislip.app.export_command import export_command
+
+                code = export_command(args)
             else:
                 code = _cmd_resolved(args)
         if code == EXIT_OK:

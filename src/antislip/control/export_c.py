@@ -43,6 +43,11 @@ KNOWN_SETTINGS = frozenset(
     gain_ceiling""".split()
 )
 DEFAULT_NAME = "antislip_ctrl"
+C_KEYWORDS = frozenset(
+    """auto break case char const continue default do double else enum extern float for goto
+    if inline int long register restrict return short signed sizeof static struct switch
+    typedef union unsigned void volatile while _Bool _Complex _Imaginary""".split()
+)
 
 # The offsets the template reads, by module: the Python kernels' own constants.
 _LAYOUT: tuple[tuple[ModuleType, str], ...] = (
@@ -121,7 +126,7 @@ def c_sources(
     ``name`` prefixes the C identifiers and the file names (a C identifier);
     ``origin`` is a line saying where the weights came from (written as a comment).
     """
-    if not name.isidentifier() or not name.isascii():
+    if not name.isidentifier() or not name.isascii() or name in C_KEYWORDS:
         raise AntislipInputError(f"name {name!r} is not a C identifier")
     check_exportable(content, origin or "weights")
     deploy = content.settings.preset == "deploy"
