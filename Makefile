@@ -46,6 +46,7 @@ docs: $(VENV)/.docs-installed
 bench: $(VENV)/.installed
 	$(BIN)/python bench/bench.py
 	$(BIN)/python bench/critic_kernels.py
+	$(BIN)/python bench/export_c.py
 	MPLBACKEND=Agg $(BIN)/python bench/closed_loop.py
 	MPLBACKEND=Agg $(BIN)/python bench/suite.py
 	MPLBACKEND=Agg $(BIN)/python bench/longrun.py
