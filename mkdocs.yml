@@ -70,6 +70,7 @@ nav:
       - The adaptive critic, paper and deploy: adaptive-critic.md
       - The deploy critic's studies: adaptive-critic-study.md
       - Long learning runs: long-runs.md
+      - Exporting to C and ONNX: export.md
       - Gymnasium environments: gymnasium.md
       - Model-free RL against the adaptive critic: model-free.md
       - Studies on Dask: distributed.md

@@ -35,10 +35,12 @@ def add_export_parser(sub: Any) -> None:
 
 def export_command(args: argparse.Namespace) -> int:
     """Check the weights file whole, write the export into ``--out``, list what was written."""
+    from antislip.control.export_c import check_exportable
     from antislip.control.weights_file import parse_weights, read_bounded
     from antislip.io import check_writable_dir
 
     content = parse_weights(read_bounded(args.weights), args.weights)
+    check_exportable(content, args.weights)
     origin = f"from {args.weights}"
     if args.format == "c":
         from antislip.control.export_c import c_sources, export_c

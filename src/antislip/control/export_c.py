@@ -128,7 +128,7 @@ def c_sources(
     """
     if not name.isidentifier() or not name.isascii() or name in C_KEYWORDS:
         raise AntislipInputError(f"name {name!r} is not a C identifier")
-    check_exportable(content, origin or "weights")
+    check_exportable(content, "weights")
     deploy = content.settings.preset == "deploy"
     cfg = content.settings.packed(content.vehicle, content.T)
     lay = layout()
@@ -137,7 +137,9 @@ def c_sources(
         raise AntislipInputError(f"{origin}: a state of {content.state.shape} for {want}")
     wheels = deploy and content.settings.base == "traction"
     defines = "\n".join(f"#define {k} {v}" for k, v in lay.items())
-    text = "".join(c if c.isprintable() and c not in "*/" else "?" for c in origin)
+    # a comment line: printable ASCII, and no "*/" to end the comment early
+    text = "".join(c if c.isprintable() and c.isascii() else "?" for c in origin)
+    text = text.replace("*/", "* /")
     values = {
         "guard": name.upper(),
         "prefix": name,

@@ -73,7 +73,7 @@ def action_graph(content: WeightsContent, origin: str = "") -> Any:
     onnx = _onnx()
     helper, numpy_helper, TensorProto = onnx.helper, onnx.numpy_helper, onnx.TensorProto
 
-    check_exportable(content, origin or "weights")
+    check_exportable(content, "weights")
     w = content.state[S_WA : S_WA + N_WEIGHTS]
     w1 = w[OFF_W1:OFF_B1].reshape(N_HIDDEN, N_IN)
     w2 = w[OFF_W2:OFF_B2].reshape(N_OUT, N_HIDDEN)
