@@ -42,10 +42,16 @@ class CController:
     #: The closed loop gives it the encoders (an export that does not read them ignores them).
     measures_wheels = True
 
-    def __init__(self, folder: Path, n_state: int, name: str = DEFAULT_NAME) -> None:
+    def __init__(
+        self,
+        folder: Path,
+        n_state: int,
+        name: str = DEFAULT_NAME,
+        flags: tuple[str, ...] = C_FLAGS,
+    ) -> None:
         cc = need_cc()
-        lib = folder / f"lib{name}.so"
-        cmd = [cc, *C_FLAGS, *STRICT, "-shared", "-fPIC", "-o", str(lib), str(folder / f"{name}.c")]
+        lib = folder / f"lib{name}{abs(hash(flags))}.so"
+        cmd = [cc, *flags, *STRICT, "-shared", "-fPIC", "-o", str(lib), str(folder / f"{name}.c")]
         subprocess.run([*cmd, "-lm"], check=True, capture_output=True)
         self._lib = ctypes.CDLL(str(lib))
 

@@ -109,3 +109,36 @@ def test_a_non_finite_input_is_refused_and_changes_nothing(tmp_path: Path) -> No
         with pytest.raises(ValueError, match="refused"):
             c.step(*bad)
     assert np.array_equal(c.state, before)
+
+
+def test_the_kernels_are_compiled_without_fastmath() -> None:
+    """The bit-level agreement rests on it: fastmath lets LLVM fuse and reorder."""
+    from antislip.control import baselines, dhp, dhp_deploy, networks, traction, vehicle_model
+
+    kernels = [
+        networks.forward, networks.input_jacobian, networks.weight_gradient,
+        vehicle_model.predict, vehicle_model.rls_update, dhp.dhp_step, dhp_deploy.deploy_step,
+        dhp_deploy.project_gains, baselines.pi_limited, traction.traction_velocity_control,
+    ]  # fmt: skip
+    for k in kernels:
+        assert not k.targetoptions.get("fastmath", False), k.__name__
+
+
+def test_fused_multiply_adds_change_the_bits(tmp_path: Path) -> None:
+    """The agreement check can fail: contracted into FMAs, the same C differs at once."""
+    need_cc()
+    if "fma" not in Path("/proc/cpuinfo").read_text(errors="replace").split():
+        pytest.skip("this CPU has no FMA unit (or no /proc/cpuinfo): nothing to contract")
+    ctrl = DHPController(DHPSettings.from_preset("deploy", "tyre"), seed=3)
+    folder = export_folder(ctrl, tmp_path)
+    n = ctrl.state.shape[0]
+    exact = CController(folder, n)
+    fused = CController(folder, n, flags=("-std=c99", "-O2", "-march=native", "-ffp-contract=fast"))
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        x = rng.normal(size=4)
+        exact.step(*x)
+        fused.step(*x)
+        ctrl.step(*x)
+    assert np.array_equal(exact.state, ctrl.state)
+    assert not np.array_equal(fused.state, ctrl.state)
