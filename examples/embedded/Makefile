@@ -1,6 +1,7 @@
 # Build the firmware-style loop around an exported controller:
 #     make -C examples/embedded EXPORT=/path/to/export/folder
-# (the folder `antislip export --format c --out ...` wrote). The flags keep the step's bits
+# (the folder `antislip export --format c --out ...` wrote; an absolute path, or one relative
+# to examples/embedded, since make -C runs here). The flags keep the step's bits
 # those of antislip's compiled kernel: no fused multiply-adds, no fast-math.
 CC ?= cc
 EXPORT ?= export

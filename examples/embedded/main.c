@@ -9,7 +9,8 @@
  * starting with a letter (a header), are passed over. A row that is not six numbers, or that the step refuses (a NaN
  * or an infinite value), ends the loop with a message naming the row and exit code 2.
  *
- * Build (EXPORT is the folder `antislip export --format c --out EXPORT` wrote):
+ * Build (EXPORT is the folder `antislip export --format c --out EXPORT` wrote; make -C
+ * runs in examples/embedded, so give it as an absolute path):
  *     make -C examples/embedded EXPORT=/path/to/EXPORT
  * or
  *     cc -std=c99 -O2 -fno-fast-math -ffp-contract=off -I EXPORT -o antislip_loop \
