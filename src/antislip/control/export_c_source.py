@@ -29,8 +29,8 @@ HEADER = """\
 /* ${prefix}.h: the adaptive critic anti-slip velocity controller, exported by antislip.
  * ${origin}
  * C99, no heap, libm only. Calling convention: README.md next to this file. */
-#ifndef ${guard}
-#define ${guard}
+#ifndef ${guard}_H
+#define ${guard}_H
 
 #ifdef __cplusplus
 extern "C" {
