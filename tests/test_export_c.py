@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from antislip.control.dhp import S_WA, S_WC
+from antislip.control.dhp import S_WA, S_WC, S_WV
 from antislip.control.dhp_controller import DHPController, DHPSettings
 from antislip.control.dhp_deploy import S_FROZEN, S_FROZEN_AT
 from antislip.control.networks import N_WEIGHTS
@@ -47,16 +47,24 @@ CASES = {
         DHPSettings.from_preset("deploy", "tyre"),
         PlantConfig(variant="tyre", road=surface_field("snow")),
     ),
-    "deploy-traction-rls": (
+    # the guard trips at learning step 46822 of this run (pinned settings)
+    "deploy-traction-rls-guard": (
         DHPSettings.from_preset(
-            "deploy", "tyre", base="traction", model="rls", gain_floor=0.2, gain_ceiling=3.0
+            "deploy",
+            "tyre",
+            base="traction",
+            model="rls",
+            gain_floor=0.2,
+            gain_ceiling=3.0,
+            alpha=0.1,
+            eta=0.01,
+            normalized=True,
+            weight_bound=50.0,
         ),
         PlantConfig(variant="tyre", road=surface_field("ice")),
     ),
-    "deploy-pi-guard": (
-        DHPSettings.from_preset(
-            "deploy", "paper", base="pi", alpha=1e5, eta=1e5, normalized=False, weight_bound=5.0
-        ),
+    "deploy-pi": (
+        DHPSettings.from_preset("deploy", "paper", base="pi"),
         PlantConfig(variant="paper", road=constant_field(0.5)),
     ),
 }
@@ -69,6 +77,7 @@ def test_c_step_equals_the_compiled_kernel_in_closed_loop(case: str, tmp_path: P
     ctrl = DHPController(settings, seed=4)
     c = CController(export_folder(ctrl, tmp_path), ctrl.state.shape[0])
     assert np.array_equal(c.state, ctrl.state)  # the constants carry every bit
+    w0 = ctrl.state[S_WA : S_WV + N_WEIGHTS].copy()
     cmd = _commands(N)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SlowControllerWarning)
@@ -80,10 +89,12 @@ def test_c_step_equals_the_compiled_kernel_in_closed_loop(case: str, tmp_path: P
         assert diff <= TOL, (key, diff)
     # the whole state: weights, model, covariances, step counter, baseline, guard
     assert np.max(np.abs(c.state - ctrl.state)) <= TOL
+    assert np.all(c.state[S_WA : S_WV + N_WEIGHTS] != w0)  # every weight learned
     tripped = settings.preset == "deploy" and ctrl.state[S_FROZEN] == 1.0
+    assert tripped == case.endswith("guard")  # in C as in numba: the states are equal
     assert ctrl.steps == (ctrl.state[S_FROZEN_AT] if tripped else N)
-    if case == "deploy-pi-guard":
-        assert tripped  # the guard stopped the learning, in C as in numba (states equal)
+    if tripped:
+        assert 1000 < ctrl.steps < N  # it learned a while, then the guard stopped it
 
 
 def test_learning_switched_off_keeps_the_weights(tmp_path: Path) -> None:
