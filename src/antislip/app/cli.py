@@ -339,14 +339,14 @@ def _main(argv: Sequence[str] | None) -> int:
         with warnings.catch_warnings(record=True) as held:
             if args.command == "run":
                 code = _cmd_run(args)
-            elif args.command == "suite":
-                code = _cmd_suite(args)
-            elif args.command == "sweep":
-                code = _cmd_sweep(args)
             elif args.command == "export":
                 from antislip.app.export_command import export_command
 
                 code = export_command(args)
+            elif args.command == "suite":
+                code = _cmd_suite(args)
+            elif args.command == "sweep":
+                code = _cmd_sweep(args)
             else:
                 code = _cmd_resolved(args)
         if code == EXIT_OK:

@@ -16,7 +16,6 @@ from typing import Any
 
 from antislip._version import __version__
 from antislip.app.exits import EXIT_DIVERGED, EXIT_USAGE
-from antislip.app.export_command import add_export_parser
 from antislip.app.long_runs import add_long_run_args
 from antislip.app.schema import (
     DEFAULT_OUTPUT,
@@ -377,13 +376,15 @@ def build_parser() -> argparse.ArgumentParser:
     _add_montecarlo(sub)
     _add_suite(sub)
     add_sweep_parser(sub)
-    add_export_parser(sub)
     run = sub.add_parser("run", help="run a scenario file (TOML; see README, 'Scenario files')")
     run.add_argument("file", metavar="FILE", help=f"the scenario file, e.g. {RUN_EXAMPLE}")
     run.add_argument(
         "--set", action="append", metavar="KEY.PATH=VALUE",
         help="override one key of the file, e.g. --set plant.T=0.02 (repeatable)",
     )  # fmt: skip
+    from antislip.app.export_command import add_export_parser
+
+    add_export_parser(sub)
     return parser
 
 
