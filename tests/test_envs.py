@@ -59,8 +59,10 @@ def test_both_ids_are_registered_and_make_works() -> None:
         (VELOCITY_ID, {}),
         (VELOCITY_ID, {"variant": "tyre", "road": "surface:snow", "schedule": "random"}),
         (VELOCITY_ID, {"normalize_actions": False}),
+        (VELOCITY_ID, {"dtype": np.float64}),
         (TRACK_ID, {}),
         (TRACK_ID, {"variant": "tyre"}),
+        (TRACK_ID, {"dtype": "float64"}),
     ],
 )
 def test_gymnasium_env_checker_passes(env_id: str, kwargs: dict[str, object]) -> None:
@@ -72,6 +74,54 @@ def test_gymnasium_env_checker_passes(env_id: str, kwargs: dict[str, object]) ->
             check_env(env, skip_render_check=True)
     else:
         check_env(env, skip_render_check=True)
+
+
+@pytest.mark.parametrize(
+    ("env_id", "kwargs"),
+    [(VELOCITY_ID, {}), (VELOCITY_ID, {"variant": "tyre"}), (TRACK_ID, {})],
+)
+def test_stable_baselines3_env_checker_passes(env_id: str, kwargs: dict[str, object]) -> None:
+    # SB3's own checker (where SB3 is installed: the rl extra), every warning an error: it
+    # warns on a float64 action space, which the float32 default is for.
+    sb3_checker = pytest.importorskip("stable_baselines3.common.env_checker")
+    sb3_checker.check_env(gym.make(env_id, **kwargs).unwrapped, warn=True)
+
+
+@pytest.mark.parametrize("cls", [VelocityEnv, TrackEnv])
+def test_spaces_are_float32_and_the_plant_float64(cls: type) -> None:
+    narrow, wide = cls(), cls(dtype=np.float64)
+    for env, dt in ((narrow, np.float32), (wide, np.float64)):
+        assert env.observation_space.dtype == dt and env.action_space.dtype == dt
+    o32, _ = narrow.reset(seed=0)
+    o64, _ = wide.reset(seed=0)
+    for _ in range(40):
+        assert o32.dtype == np.float32 and o64.dtype == np.float64
+        assert narrow.observation_space.contains(o32) and wide.observation_space.contains(o64)
+        # the same float64 plant inside: the float32 observation is the float64 one rounded
+        np.testing.assert_array_equal(o32, o64.astype(np.float32))
+        np.testing.assert_array_equal(narrow.state, wide.state)
+        a = narrow.action_space.sample()
+        o32, r32, *_ = narrow.step(a)
+        o64, r64, *_ = wide.step(a.astype(np.float64))
+        assert isinstance(r32, float) and r32 == r64
+
+
+def test_a_torque_bound_that_is_no_float32_gives_a_float32_space() -> None:
+    env = VelocityEnv(normalize_actions=False, tau_max=12.3)
+    assert env.action_space.high[0] == np.float32(12.3) and env.action_bound == 12.3
+    env.reset(seed=0)
+    env.step(env.action_space.high)  # clipped to 12.3 N m inside
+    assert env.torques(env.action_space.high) == (12.3, 12.3)
+
+
+@pytest.mark.parametrize("dtype", [np.float16, "int32", "complex128", bool, None, "float", "f8x"])
+def test_other_dtypes_are_refused_in_one_line(dtype: object) -> None:
+    if dtype == "float":  # numpy reads "float" as float64: accepted
+        assert VelocityEnv(dtype=dtype).observation_space.dtype == np.float64
+        return
+    with pytest.raises(AntislipInputError, match="dtype") as err:
+        VelocityEnv(dtype=dtype)
+    assert "\n" not in str(err.value)
 
 
 @pytest.mark.parametrize(
@@ -94,7 +144,8 @@ def test_velocity_episode_equals_the_cli_loop(variant: str, road: str) -> None:
     logged = np.stack([run.series[k] for k in ("x", "y", "theta", "v", "omega")], axis=1)
     np.testing.assert_array_equal(states[:n], logged)
     np.testing.assert_array_equal(states[n], run.extras["final_state"][:5])
-    np.testing.assert_array_equal(obs[:n, 2:4], cmd)
+    # the observation is float32 (the space's dtype): the commands compared at float32
+    np.testing.assert_array_equal(obs[:n, 2:4], cmd.astype(np.float32))
 
 
 def test_velocity_scenario_csv_commands_equal_the_cli_loop(tmp_path: Path) -> None:
@@ -123,9 +174,11 @@ def test_track_episode_equals_the_cli_tracking_run(variant: str) -> None:
     states, obs = _replay(env, torques)
     logged = np.stack([run.series[k] for k in ("x", "y", "theta", "v", "omega")], axis=1)
     np.testing.assert_array_equal(states[: cfg.n_steps], logged)
-    # the posture controller's commands and errors, as the loop's step 1 computed them
+    # the posture controller's commands and errors, as the loop's step 1 computed them,
+    # rounded to the float32 of the observation space
     for j, name in enumerate(("v_d", "omega_d", "e_x", "e_y")):
-        np.testing.assert_array_equal(obs[: cfg.n_steps, 2 + j], run.series[name])
+        want = run.series[name].astype(np.float32)
+        np.testing.assert_array_equal(obs[: cfg.n_steps, 2 + j], want)
 
 
 def test_the_replay_check_sees_a_changed_torque() -> None:
@@ -175,7 +228,10 @@ def test_random_schedule_follows_the_seed() -> None:
 
 
 def test_reward_is_minus_the_utility_of_eq_22() -> None:
-    env = VelocityEnv(schedule="random", overrides={"controller.dhp.sigma_v": 0.5})
+    # float64 observations: the reward is computed from the float64 state inside
+    env = VelocityEnv(
+        schedule="random", overrides={"controller.dhp.sigma_v": 0.5}, dtype=np.float64
+    )
     obs, _ = env.reset(seed=4)
     for _ in range(20):
         obs, r, _, _, _ = env.step(np.array([0.3, 0.1]))

@@ -57,8 +57,9 @@ def test_vector_env_equals_n_single_envs(n: int, kw: dict[str, object]) -> None:
 
 
 def test_vector_env_check_sees_a_changed_action() -> None:
-    vec = VelocityVectorEnv(3, schedule="random")
-    one = VelocityEnv(schedule="random")
+    # float64 observations: a 1e-12 change of the action is below float32's resolution
+    vec = VelocityVectorEnv(3, schedule="random", dtype=np.float64)
+    one = VelocityEnv(schedule="random", dtype=np.float64)
     vec.reset(seed=0)
     one.reset(seed=1)
     a = np.full((3, 2), 0.4)
@@ -71,6 +72,11 @@ def test_make_vec_and_seeds() -> None:
     vec = gym.make_vec(VELOCITY_ID, num_envs=4, vectorization_mode="vector_entry_point")
     assert isinstance(vec.unwrapped, VelocityVectorEnv)
     assert vec.observation_space.shape == (4, 4) and vec.action_space.shape == (4, 2)
+    assert vec.observation_space.dtype == np.float32 and vec.action_space.dtype == np.float32
+    assert vec.reset(seed=0)[0].dtype == np.float32
+    wide = VelocityVectorEnv(2, dtype=np.float64)
+    assert wide.single_observation_space.dtype == np.float64
+    assert wide.reset(seed=0)[0].dtype == np.float64
     u = vec.unwrapped
     u_seeded = VelocityVectorEnv(2, schedule="random")
     u_seeded.reset(seed=[7, 9])

@@ -7,6 +7,14 @@ bookkeeping of an episode (plant state, step, end, trail for rendering). Velocit
 ([`antislip.envs.velocity`][]) and Track-v0 ([`antislip.envs.track`][]) add their
 observation and reward; each ``step`` is ``_begin_step`` -> its compiled kernel ->
 ``_end_step``.
+
+Precision at the boundary: the observation and action spaces are float32 by default, the
+convention of Gymnasium and Stable-Baselines3 (their policies compute in float32);
+``dtype=np.float64`` gives float64 spaces. Inside, the plant, the reward and the state stay
+float64 whatever the spaces' dtype: an observation is the float64 observation clipped into
+its bounds and then rounded to the space's dtype ([`observation_array`][]), and an action of
+any real dtype is converted to float64 before it is clipped and scaled (a float32 action
+is exact in float64, so the torques a policy asks for reach the plant unchanged).
 """
 
 from __future__ import annotations
@@ -34,6 +42,26 @@ from antislip.loops.runspec import initial_plant_state
 MAX_EPISODE_STEPS = 10**7
 #: The reward an episode step gets when its own is not finite (the state has blown up).
 BLOWN_UP_REWARD = -1e6
+#: The dtypes the observation and action spaces may have (float32 by default).
+SPACE_DTYPES = ("float32", "float64")
+
+
+def space_dtype(dtype: Any) -> type[np.floating[Any]]:
+    """``dtype`` (``np.float32``, ``"float64"``, ...) as the numpy scalar type of the spaces;
+    anything but float32 or float64 is refused in one line."""
+    try:
+        dt = None if dtype is None or isinstance(dtype, bool) else np.dtype(dtype)
+    except TypeError:
+        dt = None
+    if dt is None or dt.name not in SPACE_DTYPES:
+        raise AntislipInputError(f"dtype = {dtype!r}; allowed: {', '.join(SPACE_DTYPES)}")
+    return np.float32 if dt.name == "float32" else np.float64
+
+
+def observation_array(obs: np.ndarray, bound: np.ndarray, dtype: type) -> np.ndarray:
+    """The float64 observation ``obs`` as the space holds it: nan as 0, clipped into
+    [-bound, bound] in float64, then rounded to ``dtype`` (the bounds are exact in float32)."""
+    return np.clip(np.nan_to_num(obs, nan=0.0), -bound, bound).astype(dtype)
 
 
 class PlantEnv(gym.Env[np.ndarray, np.ndarray]):
@@ -49,8 +77,10 @@ class PlantEnv(gym.Env[np.ndarray, np.ndarray]):
         normalize_actions: bool,
         render_mode: str | None,
         observation_bound: Sequence[float] | np.ndarray,
+        dtype: Any = np.float32,
     ) -> None:
-        """Fill in what both environments hold, from the resolved ``setup``."""
+        """Fill in what both environments hold, from the resolved ``setup``; ``dtype`` is the
+        spaces' (module docstring)."""
         self.setup = setup
         self.episode_steps = episode_steps
         self.tau_max = _validate.positive("tau_max", setup.tau_max if tau_max is None else tau_max)
@@ -59,10 +89,15 @@ class PlantEnv(gym.Env[np.ndarray, np.ndarray]):
         self.env_args = env_args(setup)
         self._variant = self.env_args.plant.variant
         self._dist = disturbance_rows(setup.plant, episode_steps)
+        self.dtype = space_dtype(dtype)
         bound = self.tau_max if not self.normalize_actions else 1.0
-        self.action_space = spaces.Box(-bound, bound, shape=(2,), dtype=np.float64)
+        # The bounds rounded to the spaces' dtype first (a torque bound of 12.3 N m is not a
+        # float32); the clipping inside uses the float64 bounds.
+        a_hi = np.full(2, bound, dtype=self.dtype)
+        self.action_space = spaces.Box(-a_hi, a_hi, dtype=self.dtype)
         hi = np.array(observation_bound, dtype=np.float64)
-        self.observation_space = spaces.Box(-hi, hi, dtype=np.float64)
+        o_hi = hi.astype(self.dtype)
+        self.observation_space = spaces.Box(-o_hi, o_hi, dtype=self.dtype)
         self.action_bound = bound
         self.observation_bound = hi
         self._obs = np.zeros(hi.size)
@@ -119,8 +154,14 @@ class PlantEnv(gym.Env[np.ndarray, np.ndarray]):
         return self._s.copy()
 
     def _observation(self) -> np.ndarray:
-        hi = self.observation_bound
-        return np.clip(np.nan_to_num(self._obs, nan=0.0), -hi, hi)
+        return observation_array(self._obs, self.observation_bound, self.dtype)
 
 
-__all__ = ["BLOWN_UP_REWARD", "MAX_EPISODE_STEPS", "PlantEnv"]
+__all__ = [
+    "BLOWN_UP_REWARD",
+    "MAX_EPISODE_STEPS",
+    "SPACE_DTYPES",
+    "PlantEnv",
+    "observation_array",
+    "space_dtype",
+]

@@ -10,7 +10,7 @@ Reward: ``-(U + w_dist d^2)`` with U of eq. (22) at the new state against the ne
 and d [m] the distance from the axle centre to the extended path. An episode is the
 path's duration plus ``track.extra_time``, as the CLI's ``antislip track`` run (2,186 steps
 with the defaults), ending early if the state leaves the physical regime. Actions are
-scaled as in Velocity-v0 ([`antislip.envs.velocity`][]).
+scaled, and the spaces are float32 by default, as in Velocity-v0 ([`antislip.envs.velocity`][]).
 """
 
 from __future__ import annotations
@@ -53,6 +53,9 @@ class TrackEnv(PlantEnv):
         Torque bound [N m]; ``controller.dhp.torque_limit`` (30) by default.
     render_mode : {"rgb_array"}, optional
         ``render()`` returns the robot and the path over the surface map.
+    dtype : {numpy.float32, numpy.float64}
+        The observation and action spaces' dtype (float32 by default); the plant and the
+        reward are float64 either way ([`antislip.envs.base`][]).
     """
 
     def __init__(
@@ -66,6 +69,7 @@ class TrackEnv(PlantEnv):
         normalize_actions: bool = True,
         tau_max: float | None = None,
         render_mode: str | None = None,
+        dtype: Any = np.float32,
     ) -> None:
         setup = env_setup("track", scenario, variant, road, overrides)
         steps = setup.track_steps
@@ -78,7 +82,7 @@ class TrackEnv(PlantEnv):
         hi = [V_BOUND, OMEGA_BOUND, V_BOUND, OMEGA_BOUND, ERROR_BOUND, ERROR_BOUND]
         if setup.plant.variant_code == TYRE:
             hi += [WHEEL_BOUND, WHEEL_BOUND]
-        self._init_plant(setup, steps, tau_max, normalize_actions, render_mode, hi)
+        self._init_plant(setup, steps, tau_max, normalize_actions, render_mode, hi, dtype)
         self._path = self.setup.path.packed()
         self._posture = self.setup.posture.packed()
         self._prb = posture_rule_base().arrays

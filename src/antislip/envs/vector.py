@@ -23,6 +23,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from antislip import _validate
+from antislip.envs.base import observation_array
 from antislip.envs.env_steps import Robots, observe, vector_step, vector_step_serial
 from antislip.envs.setup import action_array
 from antislip.envs.velocity import EPISODE_STEPS, VelocityEnv
@@ -49,8 +50,9 @@ class VelocityVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         Number of robots N.
     scenario, variant, road, overrides, schedule, episode_steps, start_step : optional
         As `VelocityEnv` takes them; every robot gets the same.
-    normalize_actions, tau_max, hold, v_amp, omega_amp, commands : optional
-        As [`VelocityEnv`][antislip.envs.velocity.VelocityEnv] takes them.
+    normalize_actions, tau_max, hold, v_amp, omega_amp, commands, dtype : optional
+        As [`VelocityEnv`][antislip.envs.velocity.VelocityEnv] takes them (the batched
+        spaces are float32 by default; rewards are float64).
     render_mode : None
         Not supported (a vector of robots is not drawn); anything else is refused.
     """
@@ -75,6 +77,7 @@ class VelocityVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         omega_amp: float = 1.0,
         commands: np.ndarray | None = None,
         render_mode: str | None = None,
+        dtype: Any = np.float32,
     ) -> None:
         if render_mode is not None:
             raise AntislipInputError("VelocityVectorEnv does not render; use VelocityEnv")
@@ -84,7 +87,7 @@ class VelocityVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
             scenario, variant=variant, road=road, overrides=overrides, schedule=schedule,
             episode_steps=episode_steps, start_step=start_step,
             normalize_actions=normalize_actions, tau_max=tau_max, hold=hold, v_amp=v_amp,
-            omega_amp=omega_amp, commands=commands,
+            omega_amp=omega_amp, commands=commands, dtype=dtype,
         )  # fmt: skip
         t = self.template
         self.setup = t.setup
@@ -169,8 +172,8 @@ class VelocityVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         return self._observation(), rewards, terminated, truncated, {}
 
     def _observation(self) -> np.ndarray:
-        hi = self.template.observation_bound
-        return np.clip(np.nan_to_num(self._obs, nan=0.0), -hi, hi)
+        t = self.template
+        return observation_array(self._obs, t.observation_bound, t.dtype)
 
 
 __all__ = ["MAX_NUM_ENVS", "PARALLEL_FROM", "VelocityVectorEnv"]

@@ -9,7 +9,9 @@ physical regime ([`state_diverged`][antislip.model.integrate.state_diverged]).
 
 Action scaling: with ``normalize_actions`` (the default, as Stable-Baselines3 prefers) the
 action space is [-1, 1]^2 and the torques are ``tau_max * a``; otherwise the action space
-is [-tau_max, tau_max]^2 [N m]. Actions outside the space are clipped into it.
+is [-tau_max, tau_max]^2 [N m]. Actions outside the space are clipped into it. Both spaces
+are float32 (``dtype=np.float64`` for float64); the plant steps in float64 and the
+observation is rounded to the space's dtype on the way out.
 
 Reward: ``-U`` of eq. (22) at the new state against the commands in force there,
 U = sigma_v (v - v_d)^2 + sigma_omega (omega - omega_d)^2 (sigma = 0.25 each, or the
@@ -160,6 +162,9 @@ class VelocityEnv(PlantEnv):
         (m, 2) commands (v_d [m/s], omega_d [rad/s]) at steps 0, 1, ...: every episode's.
     render_mode : {"rgb_array"}, optional
         ``render()`` returns the robot over the surface map as an (H, W, 3) uint8 array.
+    dtype : {numpy.float32, numpy.float64}
+        The observation and action spaces' dtype (float32, Gymnasium's convention); the
+        plant and the reward are float64 either way ([`antislip.envs.base`][]).
     """
 
     def __init__(
@@ -179,6 +184,7 @@ class VelocityEnv(PlantEnv):
         omega_amp: float = 1.0,
         commands: np.ndarray | None = None,
         render_mode: str | None = None,
+        dtype: Any = np.float32,
     ) -> None:
         setup = env_setup("learn", scenario, variant, road, overrides)
         n = _validate.integer("episode_steps", episode_steps, 1, MAX_EPISODE_STEPS)
@@ -186,7 +192,7 @@ class VelocityEnv(PlantEnv):
             setup, schedule, n, start_step, hold, v_amp, omega_amp, commands
         )
         hi = observation_bounds(0, setup.plant.variant_code)
-        self._init_plant(setup, n, tau_max, normalize_actions, render_mode, hi)
+        self._init_plant(setup, n, tau_max, normalize_actions, render_mode, hi, dtype)
         self._commands = np.zeros((self.episode_steps + 1, 2))
 
     # -- the Gymnasium API ----------------------------------------------------------------------
