@@ -111,7 +111,7 @@ def timed(func: Callable[..., np.ndarray], args: tuple[Any, ...]) -> tuple[float
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     ap.add_argument("--steps", type=int, default=200_000, help="compiled run length")
     ap.add_argument("--py-steps", type=int, default=2_000, help="plain-Python run length")
     args = ap.parse_args(argv)

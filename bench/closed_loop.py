@@ -231,7 +231,7 @@ def montecarlo_memory(runs: int, steps: int) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     ap.add_argument("--repeats", type=int, default=5, help="timed runs per figure (median)")
     ap.add_argument("--oracle-steps", type=int, default=300, help="steps of the oracle loop")
     ap.add_argument("--batch-runs", type=int, default=40, help="runs of the thread benchmark")

@@ -31,7 +31,7 @@ def _timed(settings: DHPSettings, commands: np.ndarray) -> tuple[float, np.ndarr
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     ap.add_argument("--steps", type=int, default=100_000, help="learning steps per run")
     args = ap.parse_args(argv)
     cmd = simulation1_commands(args.steps, 0.01)

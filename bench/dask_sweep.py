@@ -66,7 +66,7 @@ def _cluster(workers: int) -> tuple[DaskRunner, float, float]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     ap.add_argument("--chunks", type=int, default=16)
     ap.add_argument("--runs-per-chunk", type=int, default=4)
     ap.add_argument("--steps", type=int, default=10_000)

@@ -80,7 +80,7 @@ def vector_env(n_envs: int, steps: int, repeats: int) -> float:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     ap.add_argument("--repeats", type=int, default=5, help="timed runs per figure (median)")
     ap.add_argument("--steps", type=int, default=20_000, help="steps of the single-robot runs")
     ap.add_argument("--vector-steps", type=int, default=200, help="steps of the N = 1024 run")

@@ -203,7 +203,7 @@ def long_run_report(steps: list[int]) -> None:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     ap.add_argument("--steps", default="1e6,1e7", help="step counts of the long runs")
     ap.add_argument("--kernel-steps", type=int, default=1_000_000)
     ap.add_argument("--repeats", type=int, default=3)

@@ -51,7 +51,7 @@ def _load() -> str:
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--stress-seeds", type=int, default=10)
     ap.add_argument("--redesign", action="store_true", help="also time the design procedures")

@@ -45,7 +45,7 @@ def describe(columns: dict[str, np.ndarray]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     parser.add_argument("--runs", type=int, default=8, help="number of seeds (0, 1, ...)")
     parser.add_argument("--steps", type=int, default=4000, help="steps of each run")
     parser.add_argument(

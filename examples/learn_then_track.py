@@ -33,7 +33,7 @@ def fmt(value: float | None, unit: str) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     parser.add_argument("--out", type=Path, default=Path("out/examples"), help="output folder")
     parser.add_argument("--steps", type=int, default=5000, help="Simulation 1 learning steps")
     parser.add_argument("--seed", type=int, default=0, help="seed of the initial DHP weights")

@@ -33,7 +33,7 @@ def rho_summary(rho: np.ndarray) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     parser.add_argument("--out", type=Path, default=Path("out/examples"), help="output folder")
     parser.add_argument("--steps", type=int, default=500, help="sampling intervals (T = 0.01 s)")
     parser.add_argument("--tau-l", type=float, default=2.0, help="left wheel torque [N m]")

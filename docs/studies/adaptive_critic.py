@@ -239,7 +239,7 @@ def scratch() -> list[str]:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0], allow_abbrev=False)
     ap.add_argument("--seeds", type=int, default=20, help="suite seeds of the ablation")
     ap.add_argument("--parts", default="design,ablation,scratch")
     args = ap.parse_args()

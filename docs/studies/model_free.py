@@ -363,9 +363,9 @@ def table(args: argparse.Namespace) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     sub = ap.add_subparsers(dest="cmd", required=True)
-    r = sub.add_parser("run", help="train and evaluate; one JSON file a run")
+    r = sub.add_parser("run", help="train and evaluate; one JSON file a run", allow_abbrev=False)
     r.add_argument("--out", required=True)
     r.add_argument("--learners", nargs="+", default=["sac", "td3", "ppo", "dhp"], choices=LEARNERS)
     r.add_argument("--conditions", nargs="+", default=list(CONDITIONS), choices=list(CONDITIONS))
@@ -373,7 +373,7 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--budget", nargs="*", default=[], help="learner=steps, e.g. sac=100000")
     r.add_argument("--eval-every", type=int, default=2000)
     r.add_argument("--force", action="store_true", help="redo runs whose file exists")
-    t = sub.add_parser("table", help="the markdown table of the run files")
+    t = sub.add_parser("table", help="the markdown table of the run files", allow_abbrev=False)
     t.add_argument("--out", required=True)
     t.add_argument("--write", default=None, help="also write the table to this file")
     args = ap.parse_args(argv)

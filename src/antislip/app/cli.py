@@ -132,11 +132,11 @@ def _cmd_resolved(args: argparse.Namespace) -> int:
 
 def _cmd_run(args: argparse.Namespace) -> int:
     """``run FILE [--set KEY.PATH=VALUE ...]``: a scenario file as it is, with overrides."""
-    from antislip.app.inputs import parse_assignment
+    from antislip.app.inputs import parse_assignments
     from antislip.app.resolve import load_scenario
     from antislip.app.run_kinds import run_scenario
 
-    overrides = dict(parse_assignment(a) for a in args.set or [])
+    overrides = parse_assignments(args.set)
     return run_scenario(load_scenario(args.file, overrides), command="run")
 
 

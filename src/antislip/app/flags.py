@@ -40,7 +40,17 @@ RUN_EXAMPLE = "examples/sim1_learning.toml"
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse that reports errors in one line with exit code 2."""
+    """argparse that takes a long option only as written and reports errors in one line with
+    exit code 2.
+
+    ``allow_abbrev=False`` by default (argparse's default takes ``--scenario`` for
+    ``--scenarios``, so a flag added later would change what an old command line means). The
+    subparsers are made with this class (``parser_class``), so every command gets it.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
@@ -366,6 +376,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="antislip",
         description="adaptive critic (DHP) anti-slip velocity control of a wheeled robot.",
+        allow_abbrev=False,
     )
     parser.add_argument("--version", action="version", version=f"antislip {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)

@@ -272,7 +272,8 @@ def path_points(sc: SuiteScenario) -> np.ndarray:
 
 def name_list(text: str | None, flag: str) -> list[str] | None:
     """``--controllers`` / ``--scenarios`` as names: None (not given) is all of them; an
-    empty list or an empty name is refused in one line (it is not "all")."""
+    empty list, an empty name or a name given twice is refused in one line (an empty list is
+    not "all", and a name twice would run it twice)."""
     if text is None:
         return None
     names = [n.strip() for n in text.split(",")]
@@ -280,6 +281,9 @@ def name_list(text: str | None, flag: str) -> list[str] | None:
         raise AntislipInputError(
             f"{flag} {text!r}: give comma-separated names (leave the flag out for all)"
         )
+    twice = [n for i, n in enumerate(names) if n in names[:i]]
+    if twice:
+        raise AntislipInputError(f"{flag} {text!r}: {twice[0]!r} is given twice")
     return names
 
 

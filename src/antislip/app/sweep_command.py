@@ -211,10 +211,11 @@ def sweep_command(
 
 
 def parse_sets(texts: Sequence[str] | None) -> dict[str, Any]:
-    """``--set KEY.PATH=VALUE`` flags as overrides (as ``antislip run`` reads them)."""
-    from antislip.app.inputs import parse_assignment
+    """``--set KEY.PATH=VALUE`` flags as overrides (as ``antislip run`` reads them: each key
+    once)."""
+    from antislip.app.inputs import parse_assignments
 
-    return dict(parse_assignment(t) for t in texts or [])
+    return parse_assignments(texts)
 
 
 __all__ = ["DEFAULT_SWEEP_OUTPUT", "SWEEP_KINDS", "parse_sets", "plan_points", "point_of",

@@ -1,10 +1,10 @@
 """What a user hands in besides the tables: the scenario file, ``--set`` overrides, command CSVs.
 
 [`read_scenario_file`][] reads the raw TOML tables; [`parse_assignment`][] reads one
-``--set KEY.PATH=VALUE``; [`apply_overrides`][] lays overrides over the raw tables before
-they are validated ([`antislip.config.loading.load_scenario`][]); [`read_command_csv`][]
-reads velocity commands. Every problem is one `AntislipInputError`
-line.
+``--set KEY.PATH=VALUE`` ([`parse_assignments`][] the repeated flag, each key once);
+[`apply_overrides`][] lays overrides over the raw tables before they are validated
+([`antislip.config.loading.load_scenario`][]); [`read_command_csv`][] reads velocity
+commands. Every problem is one `AntislipInputError` line.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import os
 import re
 import sys
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -46,6 +46,18 @@ def parse_assignment(text: str) -> tuple[str, Any]:
             f"at most {_MAX_INT_DIGITS} digits"
         ) from None
     return key, parsed
+
+
+def parse_assignments(texts: Sequence[str] | None) -> dict[str, Any]:
+    """Repeated ``--set KEY.PATH=VALUE`` flags as overrides; a key given twice is refused in
+    one line (the later one would silently win)."""
+    out: dict[str, Any] = {}
+    for text in texts or []:
+        key, value = parse_assignment(text)
+        if key in out:
+            raise AntislipInputError(f"--set {key}: given twice; give each key once")
+        out[key] = value
+    return out
 
 
 #: Keys of which a file may give only one; an override of one drops the file's others.
@@ -176,6 +188,7 @@ __all__ = [
     "MAX_KEY_DEPTH",
     "apply_overrides",
     "parse_assignment",
+    "parse_assignments",
     "read_command_csv",
     "read_scenario_file",
 ]

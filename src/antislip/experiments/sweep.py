@@ -60,8 +60,9 @@ _RANGE = re.compile(r"^(-?\d+):(-?\d+)(?::(-?\d+))?$")
 # --- the grid ------------------------------------------------------------------------------
 
 
-def _split(text: str) -> list[str]:
-    """``text`` split at the commas outside brackets, braces and quotes (``[1, 2],[3, 4]``)."""
+def _split(text: str, keep_empty: bool = False) -> list[str]:
+    """``text`` split at the commas outside brackets, braces and quotes (``[1, 2],[3, 4]``);
+    the empty parts are dropped unless ``keep_empty``."""
     parts, depth, quote, start = [], 0, "", 0
     for i, c in enumerate(text):
         if quote:
@@ -76,7 +77,7 @@ def _split(text: str) -> list[str]:
             parts.append(text[start:i])
             start = i + 1
     parts.append(text[start:])
-    return [p.strip() for p in parts if p.strip()]
+    return [p.strip() for p in parts if p.strip() or keep_empty]
 
 
 def _value(text: str) -> Any:
@@ -162,7 +163,13 @@ def parse_grid(texts: Sequence[str]) -> Grid:
         if m is not None:
             items: Sequence[Any] = _range(text, m)
         else:
+            if rest and not all(t.strip() for t in _split(rest, keep_empty=True)):
+                raise AntislipInputError(f"--grid {text!r}: an empty value between commas")
             items = tuple(_value(t) for t in _split(rest))
+            typed = [(type(v), v) for v in items]  # 1 and true are different values
+            twice = [v for i, (c, v) in enumerate(typed) if (c, v) in typed[:i]]
+            if twice:
+                raise AntislipInputError(f"--grid {text!r}: the value {twice[0]!r} is given twice")
         if not items:
             raise AntislipInputError(f"--grid {text!r}: no values")
         keys.append(key)

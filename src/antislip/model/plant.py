@@ -254,12 +254,13 @@ def stepped_torques(breakpoints: list[tuple[float, float, float]], n: int, T: fl
 
 
 def parse_steps(spec: str) -> list[tuple[float, float, float]]:
-    """Parse ``"t:tau_l,tau_r;t:tau_l,tau_r;..."`` into breakpoints."""
+    """Parse ``"t:tau_l,tau_r;t:tau_l,tau_r;..."`` into breakpoints; an empty step (``;;``,
+    a leading or trailing ``;``) is refused, as an empty item of any list flag is."""
     out = []
     for part in spec.split(";"):
         part = part.strip()
         if not part:
-            continue
+            raise AntislipInputError(f"torque steps {spec!r}: an empty step between semicolons")
         try:
             t, rest = part.split(":")
             tl, tr = rest.split(",")
