@@ -1,3 +1,4 @@
-"""The package version, in one place (read by the facade and the command line)."""
+"""The package version, in one place: read by the facade, the command line and, at build
+time, by ``pyproject.toml`` (``[tool.setuptools.dynamic]``, without importing the package)."""
 
 __version__ = "0.1.0"
