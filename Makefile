@@ -59,3 +59,20 @@ clean-cache:
 
 clean: clean-cache
 	rm -rf $(VENV) build dist site src/*.egg-info .pytest_cache .mypy_cache .ruff_cache
+
+# Release artefacts: the sdist and the wheel into dist/ (python -m build), their metadata
+# checked as a package index shows it (twine check --strict), then tests/test_dist.py: the
+# wheel installed, not editable, into a fresh virtual environment with its dependencies from
+# the package index, and `antislip --version` and a short `antislip learn` (twice: the second
+# from numba's cache) run from there over a read-only site-packages. Takes minutes, so
+# `make test` leaves it to this target (the test is skipped without ANTISLIP_DIST).
+.PHONY: dist
+$(VENV)/.release-installed: pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install -e '.[dev,release]'
+	touch $@
+
+dist: $(VENV)/.release-installed
+	rm -rf dist
+	$(BIN)/python -m build --outdir dist .
+	$(BIN)/twine check --strict dist/*
+	ANTISLIP_DIST=dist $(BIN)/pytest -q -p no:cacheprovider tests/test_dist.py
