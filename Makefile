@@ -75,4 +75,4 @@ dist: $(VENV)/.release-installed
 	rm -rf dist
 	$(BIN)/python -m build --outdir dist .
 	$(BIN)/twine check --strict dist/*
-	ANTISLIP_DIST=dist $(BIN)/pytest -q -p no:cacheprovider tests/test_dist.py
+	ANTISLIP_DIST=dist $(BIN)/pytest -q -p no:cacheprovider -m slow tests/test_dist.py
