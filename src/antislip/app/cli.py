@@ -343,6 +343,10 @@ def _main(argv: Sequence[str] | None) -> int:
                 code = _cmd_suite(args)
             elif args.command == "sweep":
                 code = _cmd_sweep(args)
+            elif args.command in ("identify", "replay"):
+                from antislip.app import robot_commands
+
+                code = getattr(robot_commands, f"cmd_{args.command}")(args)
             else:
                 code = _cmd_resolved(args)
         if code == EXIT_OK:
