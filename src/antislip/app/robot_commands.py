@@ -57,6 +57,10 @@ def add_robot_parsers(sub: Any) -> None:
         "--controller", metavar="NAME",
         help="also run this controller on the log's commands v_d, omega_d",
     )  # fmt: skip
+    rep.add_argument(
+        "--horizon", type=float, default=10.0, metavar="SECONDS",
+        help="length of each open-loop prediction from the log's state (default 10 s)",
+    )  # fmt: skip
     rep.add_argument("--out", metavar="DIR", help=f"output folder (default {REPLAY_OUTPUT})")
 
 
@@ -128,10 +132,11 @@ def cmd_replay(args: argparse.Namespace) -> int:
     out = io.check_writable_dir(args.out or REPLAY_OUTPUT)
     log = _read(args)
     scenario = load_scenario(args.scenario)
-    result = replay(log, scenario, args.controller)
+    result = replay(log, scenario, args.controller, args.horizon)
     record: dict[str, Any] = {
         "log": args.log, "scenario": args.scenario, "metrics": result["metrics"],
-        "pieces": result["pieces"], "diverged": result["diverged"],
+        "pieces": result["pieces"], "horizon": result["horizon"],
+        "diverged": result["diverged"],
     }  # fmt: skip
     ctl = result.get("controller")
     if ctl is not None:

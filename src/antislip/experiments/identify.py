@@ -329,10 +329,14 @@ def identify(
     dof = max(fit.fun.size - x.size, 1)
     s2 = 2.0 * fit.cost / dof
     u, sv, vt = np.linalg.svd(jac, full_matrices=False)
-    inv = np.where(sv > sv[0] * 1e-10, 1.0 / np.maximum(sv, 1e-300) ** 2, np.inf)
-    cov = (vt.T * np.where(np.isfinite(inv), inv, 0.0)) @ vt * s2
+    # Covariance s^2 (J^T J)^-1 by the SVD; a direction of (near) zero singular value is
+    # one the log does not determine: every figure with weight on it has no finite error.
+    ok = sv > sv[0] * 1e-10
+    inv = np.zeros_like(sv)
+    inv[ok] = 1.0 / sv[ok] ** 2
+    cov = (vt.T * inv) @ vt * s2
     se = np.sqrt(np.clip(np.diag(cov), 0.0, None)) * scale
-    se[np.any((vt.T[:, ~np.isfinite(inv)] ** 2) > 1e-6, axis=1)] = np.inf
+    se[np.any((vt.T[:, ~ok] ** 2) > 1e-6, axis=1)] = np.inf
     vehicle, fitted_surfaces = prob.unpack(x)
     cov_phys = cov * np.outer(scale, scale)
     estimates: dict[str, dict[str, Any]] = {}

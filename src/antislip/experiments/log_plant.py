@@ -122,6 +122,7 @@ def synthetic_log(
     noise: tuple[float, float, float] = (0.01, 0.01, 0.2),
     T: float = 0.01,
     burst: tuple[float, float] = (1.2, 1.8),
+    bursts_per_s: float = 1.0,
     labels: bool = True,
 ) -> RobotLog:
     """A log of ``params`` driven over ``surfaces`` in turn, made by the simulator.
@@ -147,6 +148,8 @@ def synthetic_log(
     burst : tuple of float
         Range of a burst's torque, as a multiple of the torque the surface's peak friction
         holds at a wheel's static load (the loop's own command stays within half of it).
+    bursts_per_s : float
+        Mean number of bursts a second (0: the robot drives within grip throughout).
     labels : bool
         Whether the log carries the surface labels.
     """
@@ -166,7 +169,7 @@ def synthetic_log(
             if rng.random() < T / 1.5:
                 v_ref = rng.uniform(-1.5, 1.5)
                 w_ref = rng.uniform(-1.0, 1.0)
-            if burst_left == 0 and rng.random() < T:
+            if burst_left == 0 and rng.random() < T * bursts_per_s:
                 kick = (
                     grip
                     * rng.uniform(*burst)

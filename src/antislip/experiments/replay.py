@@ -38,7 +38,26 @@ def _start(log: RobotLog, k: int) -> np.ndarray:
     return s0
 
 
-def replay(log: RobotLog, scenario: Scenario, controller: str | None = None) -> dict[str, Any]:
+#: Default length [s] of each open-loop prediction of a replay (then it starts again from
+#: the log's state): a plant driven open loop drifts from any robot, as every open-loop
+#: integration does, and a wheel that breaks loose in one and not the other parts them for good.
+HORIZON = 10.0
+
+
+def _chunks(log: RobotLog, horizon: float) -> list[tuple[int, int]]:
+    out = []
+    for a, b in log.pieces():
+        edges = np.arange(log.t[a], log.t[b - 1], horizon)
+        cuts = [*np.searchsorted(log.t[a:b], edges).tolist(), b - a]
+        for lo, hi in zip(cuts, cuts[1:], strict=False):
+            if hi - lo >= 2:
+                out.append((a + lo, a + hi))
+    return out
+
+
+def replay(
+    log: RobotLog, scenario: Scenario, controller: str | None = None, horizon: float = HORIZON
+) -> dict[str, Any]:
     """The log's torques through the scenario's plant; with ``controller``, its closed loop.
 
     Parameters
@@ -49,6 +68,8 @@ def replay(log: RobotLog, scenario: Scenario, controller: str | None = None) -> 
         The robot and its road (``plant.variant`` must be ``tyre``).
     controller : str, optional
         A controller name (``antislip run``'s names); needs the log's ``v_d, omega_d``.
+    horizon : float
+        Length [s] of each open-loop prediction; each starts from the log's state.
 
     Returns
     -------
@@ -62,12 +83,15 @@ def replay(log: RobotLog, scenario: Scenario, controller: str | None = None) -> 
         raise AntislipInputError(
             f"replay drives the tyre plant; the scenario's plant.variant is {plant.variant!r}"
         )
+    if not (np.isfinite(horizon) and horizon > 0.0):
+        raise AntislipInputError(f"--horizon {horizon!r}: must be a positive number of seconds")
     p = plant.params.packed()
     fields = np.ascontiguousarray(plant.road.arrays[None, :])
     logged = np.stack([getattr(log, n) for n in OUTPUTS], axis=-1)
     sim = np.full_like(logged, np.nan)
     tau = np.column_stack([log.tau_l, log.tau_r])
-    for a, b in log.pieces():
+    chunks = _chunks(log, horizon)
+    for a, b in chunks:
         sim[a] = logged[a]
         seg = np.zeros(b - 1 - a, dtype=np.int64)
         sim[a + 1 : b] = drive(
@@ -87,7 +111,7 @@ def replay(log: RobotLog, scenario: Scenario, controller: str | None = None) -> 
     diverged = bool(np.any(np.isnan(sim) & np.isfinite(logged)))
     out: dict[str, Any] = {
         "time": log.t, "logged": logged, "simulated": sim, "metrics": metrics,
-        "pieces": len(log.pieces()), "diverged": diverged,
+        "pieces": len(chunks), "horizon": horizon, "diverged": diverged,
     }  # fmt: skip
     if controller is not None:
         out["controller"] = _closed_loop(log, plant, controller)
@@ -151,4 +175,4 @@ def replay_figure(result: dict[str, Any], log: RobotLog) -> Figure:
     return fig
 
 
-__all__ = ["replay", "replay_figure"]
+__all__ = ["HORIZON", "replay", "replay_figure"]
