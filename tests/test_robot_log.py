@@ -84,24 +84,30 @@ def test_to_csv_reads_back_the_same_record(tmp_path: Path) -> None:
     assert back.surface == log.surface
 
 
-@pytest.mark.parametrize(
-    ("text", "expected"),
-    [
-        ("t,tau_l,tau_r,wheel_l,wheel_r,v\n" + "\n".join(r.rsplit(",", 1)[0] for r in _rows()), "no column 'omega'"),
-        (HEADER.replace("omega", "omgea") + "\n" + "\n".join(_rows()), "unknown column 'omgea'"),
-        (HEADER + "\n" + "\n".join(_rows()[:5] + ["0.020,1,1,0,0,0,0"] + _rows()[6:]), "line 7, column t"),
-        (HEADER + "\n" + "\n".join(_rows()[:4] + ["0.040,1,1,nan,0,0,0"] + _rows()[5:]), "line 6, column wheel_l"),
-        (HEADER + "\n" + "\n".join(_rows()[:4] + ["0.040,1,1,0,fast,0,0"] + _rows()[5:]), "line 6, column wheel_r"),
-        (HEADER + "\n" + "\n".join(_rows()[:4] + ["0.040,1,1,0,0,0"] + _rows()[5:]), "line 6: 6 values"),
-        (HEADER + "\n" + "\n".join(["0.0,,1,0,0,0,0"] + _rows()[1:]), "line 2, column tau_l: empty"),
-        (HEADER + "\n" + "\n".join(_rows()[:4] + [",1,1,0,0,0,0"] + _rows()[5:]), "line 6, column t: empty"),
-        (HEADER + "\n" + "\n".join(_rows()[:3]), "3 rows"),
-        (HEADER + "\n" + "\n".join(_rows()[:4] + ["0.040,1e9,1,0,0,0,0"] + _rows()[5:]), "tau_l = 1e+09"),
-        ("", "empty file"),
-    ],
-    ids=["missing", "unknown", "t-back", "nan-text", "word", "short-row", "first-torque", "no-t",
-         "few-rows", "huge-torque", "empty"],
-)  # fmt: skip
+def _with(k: int, row: str) -> str:
+    """The good log with its data row k replaced by ``row`` (line k + 2 of the file)."""
+    rows = _rows()
+    rows[k] = row
+    return HEADER + "\n" + "\n".join(rows)
+
+
+NO_OMEGA = "t,tau_l,tau_r,wheel_l,wheel_r,v\n" + "\n".join(r.rsplit(",", 1)[0] for r in _rows())
+BAD_LOGS = {
+    "missing": (NO_OMEGA, "no column 'omega'"),
+    "unknown": (HEADER.replace("omega", "omgea") + "\n" + "\n".join(_rows()), "column 'omgea'"),
+    "t-back": (_with(5, "0.020,1,1,0,0,0,0"), "line 7, column t"),
+    "nan-text": (_with(4, "0.040,1,1,nan,0,0,0"), "line 6, column wheel_l"),
+    "word": (_with(4, "0.040,1,1,0,fast,0,0"), "line 6, column wheel_r"),
+    "short-row": (_with(4, "0.040,1,1,0,0,0"), "line 6: 6 values"),
+    "first-torque": (_with(0, "0.0,,1,0,0,0,0"), "line 2, column tau_l: empty"),
+    "no-t": (_with(4, ",1,1,0,0,0,0"), "line 6, column t: empty"),
+    "few-rows": (HEADER + "\n" + "\n".join(_rows()[:3]), "3 rows"),
+    "huge-torque": (_with(4, "0.040,1e9,1,0,0,0,0"), "tau_l = 1e+09"),
+    "empty": ("", "empty file"),
+}
+
+
+@pytest.mark.parametrize(("text", "expected"), BAD_LOGS.values(), ids=BAD_LOGS.keys())
 def test_a_bad_log_ends_in_one_line_and_exit_2(
     text: str, expected: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

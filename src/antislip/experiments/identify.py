@@ -45,9 +45,10 @@ WINDOW = 50
 #: Share of each segment (its end) held out of the fit, for validation.
 HOLDOUT = 0.2
 #: Most windows a fit uses (evenly spread): bounds the cost of a long log.
-MAX_WINDOWS = 64
-#: A figure is reported as determined when its standard error is below this share of it.
-DETERMINED_REL = 0.1
+MAX_WINDOWS = 128
+#: A figure is reported as determined when its standard error is below this share of it
+#: (its 95 % interval within about +-10 %).
+DETERMINED_REL = 0.05
 #: Vehicle figures fitted, by scenario key (the drivetrain's inertia as one figure).
 FITTED = ("m_c", "I_c", "r", "tyre_wheel_inertia", "wheel_friction")
 #: Vehicle figures a torque log does not determine (held at the base robot's).
@@ -100,7 +101,9 @@ def _rows(log: RobotLog, seg: Segment) -> tuple[int, int]:
     return int(idx[0]), int(idx[-1]) + 1
 
 
-def _windows(log: RobotLog, segments: list[Segment], labels: list[str]) -> tuple[np.ndarray, ...]:
+def _windows(
+    log: RobotLog, segments: list[Segment], labels: list[str], max_windows: int = 0
+) -> tuple[np.ndarray, ...]:
     """Start rows and surface index of the fit windows, and the held-out row ranges."""
     gap_rows = set((log.gaps() + 1).tolist())
     starts, surf, held = [], [], []
@@ -122,9 +125,10 @@ def _windows(log: RobotLog, segments: list[Segment], labels: list[str]) -> tuple
             f"{log.source}: no stretch of {WINDOW} samples without a gap to fit"
         )
     st, sf = np.array(starts), np.array(surf)
-    if st.size > MAX_WINDOWS:  # runs of consecutive windows, evenly spread
+    most = max_windows or MAX_WINDOWS
+    if st.size > most:  # runs of consecutive windows, evenly spread
         blocks = np.arange(st.size) // 8
-        keep = np.linspace(0, blocks[-1], MAX_WINDOWS // 8).round().astype(int)
+        keep = np.linspace(0, blocks[-1], max(most // 8, 1)).round().astype(int)
         pick = np.isin(blocks, keep)
         st, sf = st[pick], sf[pick]
     return st, sf, np.array(held, dtype=np.int64).reshape(-1, 3)
@@ -244,6 +248,30 @@ def _best_start_curves(
     return out
 
 
+def _covariance(
+    jac: np.ndarray, res: np.ndarray, scale: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Covariance of the fit (fit units) and standard errors (physical units).
+
+    The residuals of one window are correlated (the noise of its start state runs through
+    it), so the plain s^2 (J^T J)^-1 would understate the errors: this is the sandwich
+    estimate with the windows as clusters, (J^T J)^-1 (sum_w J_w^T r_w r_w^T J_w) (J^T J)^-1.
+    A direction of (near) zero singular value of J is one the log does not determine: every
+    figure with weight on it has an infinite error.
+    """
+    _, sv, vt = np.linalg.svd(jac, full_matrices=False)
+    ok = sv > sv[0] * 1e-10
+    inv = np.zeros_like(sv)
+    inv[ok] = 1.0 / sv[ok] ** 2
+    bread = (vt.T * inv) @ vt
+    per = WINDOW * 4
+    scores = np.einsum("wij,wi->wj", jac.reshape(-1, per, jac.shape[1]), res.reshape(-1, per))
+    cov = bread @ (scores.T @ scores) @ bread
+    se = np.sqrt(np.clip(np.diag(cov), 0.0, None)) * scale
+    se[np.any((vt.T[:, ~ok] ** 2) > 1e-6, axis=1)] = np.inf
+    return cov, se
+
+
 def _estimate(value: float, se: float, note: str = "") -> dict[str, Any]:
     det = bool(np.isfinite(se) and se <= DETERMINED_REL * max(abs(value), 1e-12))
     out: dict[str, Any] = {"value": value, "std_error": se if np.isfinite(se) else None}
@@ -274,6 +302,7 @@ def identify(
     *,
     substeps: int = 2,
     max_nfev: int = 40,
+    max_windows: int = MAX_WINDOWS,
 ) -> Identified:
     """Fit the robot and a friction curve per surface label to a log.
 
@@ -290,6 +319,8 @@ def identify(
         Plant sub-steps per log interval.
     max_nfev : int
         Most iterations of the least-squares solver.
+    max_windows : int
+        Most fit windows (the cost of a fit grows with them; the errors shrink as their root).
 
     Returns
     -------
@@ -316,7 +347,7 @@ def identify(
     floors = [1e-3 * base.m_c, 1e-3 * base.I_c, 1e-3, 1e-6, _WHEEL_FRICTION_SCALE]
     floors += [0.01, 1.0, 0.01] * len(labels)
     scale = np.maximum(np.abs(np.array(x0_phys)), floors)
-    starts, surf, held = _windows(log, segments, labels)
+    starts, surf, held = _windows(log, segments, labels, max_windows)
     prob = _Problem(log, base, starts, surf, len(labels), noise, scale, substeps)
     lo = np.array([_BOUNDS[k][0] for k in FITTED] + [1e-3, 1.0, 0.0] * len(labels)) / scale
     hi = np.array([_BOUNDS[k][1] for k in FITTED] + [3.0, 5000.0, 10.0] * len(labels)) / scale
@@ -326,17 +357,7 @@ def identify(
     # plant (or the other way round) is an outlier of a chaotic moment, and counts little.
     x, fit = _solve(prob, x, np.ones(x.size, dtype=bool), lo, hi, max_nfev, loss="soft_l1")
     jac = fit.jac.toarray() if hasattr(fit.jac, "toarray") else np.asarray(fit.jac)
-    dof = max(fit.fun.size - x.size, 1)
-    s2 = 2.0 * fit.cost / dof
-    u, sv, vt = np.linalg.svd(jac, full_matrices=False)
-    # Covariance s^2 (J^T J)^-1 by the SVD; a direction of (near) zero singular value is
-    # one the log does not determine: every figure with weight on it has no finite error.
-    ok = sv > sv[0] * 1e-10
-    inv = np.zeros_like(sv)
-    inv[ok] = 1.0 / sv[ok] ** 2
-    cov = (vt.T * inv) @ vt * s2
-    se = np.sqrt(np.clip(np.diag(cov), 0.0, None)) * scale
-    se[np.any((vt.T[:, ~ok] ** 2) > 1e-6, axis=1)] = np.inf
+    cov, se = _covariance(jac, fit.fun, scale)
     vehicle, fitted_surfaces = prob.unpack(x)
     cov_phys = cov * np.outer(scale, scale)
     estimates: dict[str, dict[str, Any]] = {}
@@ -395,7 +416,7 @@ def identify(
     fit_info = {
         "cost": float(fit.cost), "windows": int(starts.size), "window_samples": WINDOW,
         "evaluations": int(fit.nfev), "status": int(fit.status), "message": str(fit.message),
-        "noise_scale": math.sqrt(s2),
+        "noise_scale": math.sqrt(2.0 * fit.cost / max(fit.fun.size - x.size, 1)),
         "rms_residual": dict(zip(("v", "omega", "wheel_l", "wheel_r"),
                                  np.sqrt(np.mean(res**2, axis=(0, 1))).tolist(), strict=True)),
         "residuals": res, "residual_times": log.t[starts[:, None] + np.arange(1, WINDOW + 1)],

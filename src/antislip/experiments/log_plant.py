@@ -131,7 +131,8 @@ def synthetic_log(
     so a burst of torque on one or both wheels, a ramp over 0.2-0.5 s, spins them (so the
     log sweeps each surface's friction curve through its peak and beyond). The readings
     carry white noise of standard deviations ``noise`` = (v [m/s], omega [rad/s], wheel
-    speeds [rad/s]); the torques are exact.
+    speeds [rad/s]); the torques are exact. The loop's references are the log's commands
+    ``v_d, omega_d``.
 
     Parameters
     ----------
@@ -187,7 +188,7 @@ def synthetic_log(
                 ramp = 1.0 - (burst_left - 1) / burst_len
                 tau = np.where(kick != 0.0, ramp * kick, tau)
                 burst_left -= 1
-            rows.append([t, tau[0], tau[1], s[I_WL], s[I_WR], s[3], s[4]])
+            rows.append([t, tau[0], tau[1], s[I_WL], s[I_WR], s[3], s[4], v_ref, w_ref])
             names.append(surfaces[i].name)
             plant_step(s, tau[0], tau[1], 0.0, 0.0, p, TYRE, fields[i], T, 2)
             t += T
@@ -200,6 +201,8 @@ def synthetic_log(
         wheel_r=a[:, 4] + sw * rng.standard_normal(n),
         v=a[:, 5] + sv * rng.standard_normal(n),
         omega=a[:, 6] + so * rng.standard_normal(n),
+        v_d=a[:, 7],
+        omega_d=a[:, 8],
         surface=tuple(names) if labels else None,
         source="synthetic",
     )  # fmt: skip

@@ -150,7 +150,7 @@ class RobotLog:
 
     @property
     def dt(self) -> np.ndarray:
-        """The sampling intervals t[k+1] - t[k] [s] (length ``len(self) - 1``)."""
+        """The sampling intervals ``t[k+1] - t[k]``, in s (length ``len(self) - 1``)."""
         return np.diff(self.t)
 
     @property
