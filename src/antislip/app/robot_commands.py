@@ -55,7 +55,8 @@ def add_robot_parsers(sub: Any) -> None:
                      help="the robot (e.g. identify's robot.toml)")  # fmt: skip
     rep.add_argument(
         "--controller", metavar="NAME",
-        help="also run this controller on the log's commands v_d, omega_d",
+        help="also run this built-in controller (pi, fuzzy, traction, mtte, slip-regulator,"
+        " oracle) on the log's commands v_d, omega_d",
     )  # fmt: skip
     rep.add_argument(
         "--horizon", type=float, default=10.0, metavar="SECONDS",
