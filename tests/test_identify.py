@@ -3,9 +3,9 @@
 Each draw (seeded): body mass x0.6-1.4 and body yaw inertia x0.5-2 of the package's robot, a
 drive strong enough to spin the wheels on dry ground, and two surfaces, each a blend between
 ice and dry asphalt (one from the icy half, one from the grippy half), under the suite's sensor
-noise. The log is 2 x 30 s of driving with torque ramps past breakaway; a further 10 s on the
-first surface, within grip and not in the log, is the held-out segment the identified plant
-must predict.
+noise. The log is 2 x 30 s of driving with torque ramps (0.5-1.5 s) past breakaway; a further
+10 s on the first surface, within grip and not in the log, is the held-out segment the
+identified plant must predict.
 """
 
 from __future__ import annotations
@@ -50,6 +50,7 @@ def draw(seed: int) -> tuple[VehicleParams, list[Surface], np.random.Generator]:
 
 @pytest.mark.slow
 def test_identify_finds_drawn_robots_and_their_surfaces() -> None:
+    determined = 0
     for seed in (11, 12):
         robot, surfaces, rng = draw(seed)
         log = synthetic_log(robot, surfaces, [30.0, 30.0], rng, noise=NOISE)
@@ -66,14 +67,17 @@ def test_identify_finds_drawn_robots_and_their_surfaces() -> None:
             s_fit = float(optimal_slip(fit.c1, fit.c2, fit.c3))
             # the optimal slip: within 10 %, or reported as not determined by the log (an icy
             # curve is flat about its peak; on grippy ground the slip crosses it in a sample).
-            # Measured on these draws: not determined (standard error over 5 %) on all four.
+            # Measured on these draws: seed 12's grippy one determined, 2.6 % off; seed 11's
+            # grippy one 10.0 % off and the icy ones reported as not determined.
             est = result.estimates[f"surface.{true.name}.slip_opt"]
             assert abs(s_fit / s_true - 1.0) < 0.10 or not est["determined"], (seed, true, s_fit)
+            determined += est["determined"]
         held = synthetic_log(robot, surfaces[:1], [10.0], rng, noise=NOISE, bursts_per_s=0.0)
         noise = np.array([NOISE[0], NOISE[1], NOISE[2], NOISE[2]])
         pred = predict(held, v, result.surfaces["icy"], 0, len(held), 2, noise)
         for name, ratio in pred["rms_over_noise"].items():
             assert ratio < 2.0, (seed, name, pred["rms_over_noise"])
+    assert determined >= 1  # the optimal-slip check above is not vacuous
 
 
 def test_identify_command_writes_a_scenario_every_command_reads(tmp_path: Path) -> None:

@@ -128,7 +128,7 @@ def synthetic_log(
     """A log of ``params`` driven over ``surfaces`` in turn, made by the simulator.
 
     A velocity P loop follows random steps of (v, omega) references, and every second or
-    so a burst of torque on one or both wheels, a ramp over 0.2-0.5 s, spins them (so the
+    so a burst of torque on one or both wheels, a ramp over 0.5-1.5 s, spins them (so the
     log sweeps each surface's friction curve through its peak and beyond). The readings
     carry white noise of standard deviations ``noise`` = (v [m/s], omega [rad/s], wheel
     speeds [rad/s]); the torques are exact. The loop's references are the log's commands
@@ -177,7 +177,7 @@ def synthetic_log(
                     * rng.choice([-1.0, 1.0])
                     * rng.choice([np.array([1.0, 1.0]), np.array([1.0, 0.0]), np.array([0.0, 1.0])])
                 )
-                burst_len = burst_left = int(rng.integers(20, 50))
+                burst_len = burst_left = int(rng.integers(50, 150))
             f = 120.0 * (v_ref - s[3])
             m = 20.0 * (w_ref - s[4])
             tau = np.clip([0.5 * params.r * f - m * params.r / (2 * params.b),
