@@ -8,6 +8,7 @@ the benchmark suite's controllers, and is gone again after the block.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -35,7 +36,7 @@ from antislip.experiments.suite_design import (
 )
 from antislip.experiments.sweep import parse_grid
 from antislip.loops import step
-from antislip.names import Controller
+from antislip.names import DHP_DEPLOY_CODE, Controller
 
 
 @dataclass(frozen=True)
@@ -71,6 +72,7 @@ TWIN = ControllerEntry(
     ParamTable("twin", TwinParams, {"*": TwinParams()}),
     help="the PI under other names",
     suite_rank=3,
+    kernel_of="pi",
 )
 
 
@@ -119,13 +121,43 @@ def test_a_registration_is_undone_when_the_block_fails() -> None:
     assert "twin" not in REGISTRY and "twin" not in [t.name for t in REGISTRY.tables()]
 
 
-def test_a_name_or_a_table_registered_twice_is_refused() -> None:
-    reg = ControllerRegistry((TWIN,))
-    with pytest.raises(ValueError, match="registered already"):
-        reg.register(TWIN)
-    other = ControllerEntry("twin2", 2, _twin_spec, ParamTable("twin", PIParams, {"*": PIParams()}))
-    with pytest.raises(ValueError, match="table 'twin'"):
-        reg.register(other)
+def test_a_name_a_code_or_a_table_registered_twice_is_refused() -> None:
+    reg = REGISTRY.with_entry(TWIN)
+    with pytest.raises(AntislipInputError, match="'twin' is registered already"):
+        reg.with_entry(TWIN)
+    table = ParamTable("twin", PIParams, {"*": PIParams()})
+    with pytest.raises(AntislipInputError, match="table 'twin'"):
+        reg.with_entry(ControllerEntry("twin2", 2, _twin_spec, table, kernel_of="pi"))
+    # a code already dispatched is refused unless the entry says whose kernel it reuses
+    with pytest.raises(AntislipInputError, match="dispatch code 2 is the kernel of 'pi'"):
+        REGISTRY.with_entry(dataclasses.replace(TWIN, kernel_of=None))
+    with pytest.raises(AntislipInputError, match="dispatch code 6 is the kernel of 'dhp'"):
+        REGISTRY.with_entry(dataclasses.replace(TWIN, code=DHP_DEPLOY_CODE, kernel_of=None))
+    deploy_twin = dataclasses.replace(TWIN, code=DHP_DEPLOY_CODE, kernel_of="dhp")
+    assert "twin" in REGISTRY.with_entry(deploy_twin)  # a preset's kernel can be reused too
+    with pytest.raises(AntislipInputError, match="kernel of 'pi' already.*kernel_of='pi'"):
+        REGISTRY.with_entry(dataclasses.replace(TWIN, kernel_of="fuzzy"))
+    with pytest.raises(AntislipInputError, match="kernel_of = 'pi', but dispatch code 97"):
+        REGISTRY.with_entry(dataclasses.replace(TWIN, code=97))
+    # ... and nothing of that changed the registry the package reads
+    assert "twin" not in REGISTRY and len(REGISTRY.with_entry(TWIN).names()) == 8
+
+
+def test_the_registry_is_frozen() -> None:
+    with pytest.raises(AttributeError, match="frozen"):
+        REGISTRY._installed = ControllerRegistry()  # type: ignore[misc]
+    assert not hasattr(REGISTRY, "register") and not hasattr(REGISTRY, "unregister")
+    with pytest.raises(TypeError):
+        REGISTRY._now()._entries["twin"] = TWIN  # type: ignore[index]
+
+
+@pytest.mark.parametrize("name", ["traction", "oracle", "mtte", "slip-regulator"])
+@pytest.mark.parametrize("variant", ["paper", "traction"])
+def test_a_tyre_controller_refuses_the_paper_s_variants(name: str, variant: str) -> None:
+    sets = {"kind": "track", "plant.variant": variant, "controller.name": name}
+    with pytest.raises(AntislipInputError, match=f"needs plant.variant = 'tyre'.*got {variant!r}"):
+        load_scenario(None, sets)
+    assert load_scenario(None, {**sets, "plant.variant": "tyre"}).controller is not None
 
 
 def test_every_registered_code_is_one_the_compiled_loop_dispatches() -> None:

@@ -378,7 +378,10 @@ def _controller(
     dhp = dhp_settings(t.sub("dhp", field_names(DHPSettings)), variant)
     # The baselines' defaults are the designs for the plant they drive (traction control and
     # the oracle exist for the tyre plant): docs/baselines.md.
-    design = REGISTRY.get(name).design_variant(variant)
+    entry = REGISTRY.get(name)
+    if variant:  # a kind with a plant: a controller meant for one variant refuses the others
+        entry.check_variant(variant)
+    design = entry.design_variant(variant)
     tables: dict[str, Any] = {}
     for table in REGISTRY.tables():  # every kind: absent tables give the designs
         if not table.own_rules:

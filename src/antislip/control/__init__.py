@@ -11,3 +11,6 @@
 * [`posture`][antislip.control.posture], [`path`][antislip.control.path]: the posture controller
   and the reference path of the left turn.
 """
+
+# The built-in controllers fill the registry every layer reads (antislip.control.registry).
+from antislip.control import builtin_controllers as _builtin_controllers  # noqa: F401

@@ -8,12 +8,15 @@ it reads the wheel encoders, whether it is told the truth (an upper bound such a
 not a controller a robot could field), and its builders: the [`VelocityControllerSpec`][]
 from its parameters, and from an instance of its Python class.
 
-The command line, scenario files, sweeps and the benchmark suite read the controllers from a
-[`ControllerRegistry`][] (`REGISTRY`, the built-in ones). A registration is undone by
-leaving [`ControllerRegistry.registered`][], so a test (or a study) can add a controller for
-a while and leave the registry as it found it. Adding a compiled controller is three files:
-its module (kernel, parameter record, Python class), its branch of the dispatch in
-[`antislip.loops.step`][], and its entry here.
+The command line, scenario files, sweeps and the benchmark suite read the controllers from
+``REGISTRY``, an [`ActiveRegistry`][]: a frozen [`ControllerRegistry`][] of the built-in
+entries ([`antislip.control.builtin_controllers`][]), swapped only for the length of a
+[`ActiveRegistry.registered`][] block, so a test (or a study) can add a controller for a
+while and leave the registry as it found it. A registry refuses, in one line, a name, a
+dispatch code or a table given twice (a controller that reuses another's kernel says so,
+``kernel_of``). Adding a compiled controller is three files: its module (kernel, parameter
+record, Python class), its branch of the dispatch in [`antislip.loops.step`][], and its entry
+in [`antislip.control.builtin_controllers`][].
 """
 
 from __future__ import annotations
@@ -22,39 +25,13 @@ import dataclasses
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 
 from antislip import _validate
-from antislip.control import mtte as mt
-from antislip.control import slip_regulator as sr
-from antislip.control.baselines import (
-    FuzzyVelocityController,
-    FuzzyVelocityParams,
-    PIController,
-    PIParams,
-    fuzzy_initial_state,
-    pi_initial_state,
-)
-from antislip.control.dhp_controller import DHPController, DHPSettings, check_packed, initial_state
-from antislip.control.gains import (
-    DESIGNED_FUZZY,
-    DESIGNED_PI,
-    DESIGNED_SLIP_LIMITER,
-    DESIGNED_TYRE_FUZZY,
-    DESIGNED_TYRE_PI,
-)
-from antislip.control.traction import (
-    OracleController,
-    OracleParams,
-    SlipLimiterParams,
-    TractionController,
-    oracle_initial_state,
-    oracle_packed,
-    traction_initial_state,
-    traction_packed,
-)
+from antislip.control.dhp_controller import DHPController, check_packed
 from antislip.errors import AntislipInputError
 from antislip.model.params import VehicleParams
 from antislip.names import DHP_DEPLOY_CODE, Controller
@@ -91,7 +68,7 @@ class VelocityControllerSpec:
             check_packed(self.params, self.state0, self.code)
 
 
-# --- the registry ---------------------------------------------------------------------------
+# --- the records ---------------------------------------------------------------------------
 
 
 @dataclass(frozen=True)
@@ -177,7 +154,8 @@ class ControllerEntry:
     upper_bound : bool
         Told the truth (the grip): a bound beside the ranks, not a controller a robot fields.
     plant : str, optional
-        The slip variant its designed defaults are for whatever the scenario's (``tyre``).
+        The only slip variant it means anything on (``tyre``: it reads a wheel's slip, which
+        the paper's variants do not model); a scenario of another variant is refused.
     learns : bool
         An adaptive critic: it starts from weights (loaded, pretrained or drawn from a seed).
     extra_codes : tuple of int
@@ -186,6 +164,9 @@ class ControllerEntry:
         A few words for ``--help``.
     suite_rank : int, optional
         Its column in the benchmark suite's tables (lower first); None: not in the suite.
+    kernel_of : str, optional
+        The registered controller whose kernel (dispatch ``code``) it reuses; None: its code
+        is its own.
     """
 
     name: str
@@ -201,6 +182,7 @@ class ControllerEntry:
     extra_codes: tuple[int, ...] = ()
     help: str = ""
     suite_rank: int | None = 50
+    kernel_of: str | None = None
 
     def __post_init__(self) -> None:
         if (self.python is None) != (self.from_python is None):
@@ -215,6 +197,14 @@ class ControllerEntry:
         """The variant whose designed defaults it starts from on a plant of ``variant``."""
         return self.plant or variant
 
+    def check_variant(self, variant: str) -> None:
+        """Refuse, in one line, a plant of slip ``variant`` it means nothing on."""
+        if self.plant is not None and variant != self.plant:
+            raise AntislipInputError(
+                f"controller.name = {self.name!r} needs plant.variant = {self.plant!r} (it "
+                f"reads a wheel's slip, which {variant!r} does not model); got {variant!r}"
+            )
+
     def spec(self, context: BuildContext) -> VelocityControllerSpec:
         """Its spec for ``context``."""
         return self.build(context)
@@ -226,52 +216,50 @@ class ControllerEntry:
 
 
 class ControllerRegistry:
-    """The compiled velocity controllers by name, in the order the command line lists them."""
+    """The compiled velocity controllers by name, in the order the command line lists them.
+
+    A registry is frozen: it is built whole from its entries, each checked against those
+    before it (a name, a dispatch code or a table given twice is one clear
+    [`AntislipInputError`][antislip.errors.AntislipInputError]), and [`with_entry`][] gives a
+    new registry with one more. The registry the package reads, ``REGISTRY``, changes only
+    inside [`ActiveRegistry.registered`][].
+    """
+
+    __slots__ = ("_entries", "_tables")
+    _entries: Mapping[str, ControllerEntry]
+    _tables: Mapping[str, ParamTable]
 
     def __init__(
         self, entries: tuple[ControllerEntry, ...] = (), tables: tuple[ParamTable, ...] = ()
     ) -> None:
-        self._entries: dict[str, ControllerEntry] = {}
-        self._tables: dict[str, ParamTable] = {t.name: t for t in tables}
+        ents: dict[str, ControllerEntry] = {}
+        tabs: dict[str, ParamTable] = {t.name: t for t in tables}
         for e in entries:
-            self.register(e)
+            _admit(ents, tabs, e)
+        object.__setattr__(self, "_entries", MappingProxyType(ents))
+        object.__setattr__(self, "_tables", MappingProxyType(tabs))
 
-    def register(self, entry: ControllerEntry) -> None:
-        """Add ``entry``; its name must be new and its table the same as any of that name."""
-        if entry.name in self._entries:
-            raise ValueError(f"controller {entry.name!r} is registered already")
-        t = entry.table
-        if t is not None and self._tables.get(t.name, t) != t:
-            raise ValueError(f"table {t.name!r} is registered already with another record")
-        self._entries[entry.name] = entry
-        if t is not None:
-            self._tables.setdefault(t.name, t)
+    def __setattr__(self, name: str, value: object) -> None:
+        raise AttributeError(f"a {type(self).__name__} is frozen; with_entry() gives a new one")
 
-    def unregister(self, name: str) -> None:
-        """Remove controller ``name`` (and its table, if no other controller reads it)."""
-        entry = self._entries.pop(name)
-        t = entry.table
-        if t is not None and all(e.table is None or e.table.name != t.name for e in self):
-            del self._tables[t.name]
+    def _now(self) -> ControllerRegistry:
+        """The frozen registry the queries read (itself; the active one's installed one)."""
+        return self
 
-    @contextmanager
-    def registered(self, entry: ControllerEntry) -> Iterator[ControllerEntry]:
-        """Register ``entry`` for the ``with`` block; it is removed on leaving, however."""
-        self.register(entry)
-        try:
-            yield entry
-        finally:
-            self.unregister(entry.name)
+    def with_entry(self, entry: ControllerEntry) -> ControllerRegistry:
+        """A new frozen registry: these entries and ``entry`` (checked as the constructor)."""
+        now = self._now()
+        return ControllerRegistry((*now._entries.values(), entry), tuple(now._tables.values()))
 
     def __iter__(self) -> Iterator[ControllerEntry]:
-        return iter(tuple(self._entries.values()))
+        return iter(tuple(self._now()._entries.values()))
 
     def __contains__(self, name: object) -> bool:
-        return name in self._entries
+        return name in self._now()._entries
 
     def names(self) -> tuple[str, ...]:
         """Every controller's name."""
-        return tuple(self._entries)
+        return tuple(self._now()._entries)
 
     def fixed_names(self) -> tuple[str, ...]:
         """The names of the controllers that do not learn (built from their table alone)."""
@@ -283,7 +271,7 @@ class ControllerRegistry:
 
     def tables(self) -> tuple[ParamTable, ...]:
         """The parameter tables the controllers read, each once."""
-        return tuple(self._tables.values())
+        return tuple(self._now()._tables.values())
 
     def codes(self) -> list[int]:
         """Every dispatch code a registered controller's spec may carry, sorted."""
@@ -293,7 +281,7 @@ class ControllerRegistry:
         """The entry of ``name``; an [`AntislipInputError`][antislip.errors.AntislipInputError]
         naming the allowed ones otherwise."""
         try:
-            return self._entries[name]
+            return self._now()._entries[name]
         except (KeyError, TypeError):
             allowed = ", ".join(self.names())
             raise AntislipInputError(
@@ -310,210 +298,86 @@ class ControllerRegistry:
         return entry.build(dataclasses.replace(context, params=params))
 
 
-# --- the built-in controllers: builders -----------------------------------------------------
+def _admit(
+    entries: dict[str, ControllerEntry], tables: dict[str, ParamTable], entry: ControllerEntry
+) -> None:
+    """Add ``entry`` to a registry being built, or refuse it in one line."""
+    if entry.name in entries:
+        raise AntislipInputError(f"controller {entry.name!r} is registered already")
+    # each code's owner: the controller whose own kernel it is (not one that reuses it)
+    owner = {c: e.name for e in entries.values() if e.kernel_of is None for c in e.codes}
+    for c in entry.codes:
+        if c not in owner:
+            continue
+        if not (c == entry.code and entry.kernel_of == owner[c]):
+            raise AntislipInputError(
+                f"controller {entry.name!r}: dispatch code {c} is the kernel of {owner[c]!r} "
+                f"already (a controller that reuses it says kernel_of={owner[c]!r})"
+            )
+    if entry.kernel_of is not None and owner.get(entry.code) != entry.kernel_of:
+        raise AntislipInputError(
+            f"controller {entry.name!r}: kernel_of = {entry.kernel_of!r}, but dispatch code "
+            f"{entry.code} is not that registered controller's"
+        )
+    t = entry.table
+    if t is not None and tables.get(t.name, t) != t:
+        raise AntislipInputError(f"table {t.name!r} is registered already with another record")
+    entries[entry.name] = entry
+    if t is not None:
+        tables.setdefault(t.name, t)
 
 
-def fuzzy_controller(params: FuzzyVelocityParams | None = None) -> VelocityControllerSpec:
-    """Spec of the fuzzy velocity controller (designed gains by default)."""
-    prm = params or DESIGNED_FUZZY
-    return VelocityControllerSpec(
-        "fuzzy", Controller.FUZZY.code, prm.packed(), fuzzy_initial_state()
-    )
+class ActiveRegistry(ControllerRegistry):
+    """The registry the package reads (``REGISTRY``): a frozen registry, swapped only by
+    [`registered`][] for the length of a ``with`` block."""
+
+    __slots__ = ("_installed",)
+    _installed: ControllerRegistry
+
+    def __init__(self, base: ControllerRegistry) -> None:
+        super().__init__()
+        object.__setattr__(self, "_installed", base)
+
+    def _now(self) -> ControllerRegistry:
+        return self._installed
+
+    @contextmanager
+    def registered(self, entry: ControllerEntry) -> Iterator[ControllerEntry]:
+        """Read ``entry`` as one more controller for the ``with`` block; on leaving, however,
+        the registry is the one it was before."""
+        before = self._now()
+        object.__setattr__(self, "_installed", before.with_entry(entry))
+        try:
+            yield entry
+        finally:
+            object.__setattr__(self, "_installed", before)
 
 
-def pi_controller(params: PIParams | None = None) -> VelocityControllerSpec:
-    """Spec of the PI velocity controller (designed gains by default)."""
-    prm = params or DESIGNED_PI
-    return VelocityControllerSpec("pi", Controller.PI.code, prm.packed(), pi_initial_state())
+#: The registry the package reads: the built-in controllers
+#: ([`antislip.control.builtin_controllers`][]) once ``antislip.control`` is imported.
+REGISTRY = ActiveRegistry(ControllerRegistry())
 
 
-def traction_controller(
-    pi: PIParams | None = None,
-    limiter: SlipLimiterParams | None = None,
-    vehicle: VehicleParams | None = None,
-) -> VelocityControllerSpec:
-    """Spec of the traction-control baseline (by default the PI and limiter designed on the
-    ``tyre`` plant, dry asphalt: traction control exists for the tyre plant)."""
-    prm = pi or DESIGNED_TYRE_PI
-    packed = traction_packed(prm, limiter or DESIGNED_SLIP_LIMITER, vehicle)
-    return VelocityControllerSpec(
-        "traction", Controller.TRACTION.code, packed, traction_initial_state(prm.tau_max)
-    )
+def install_builtins(registry: ControllerRegistry) -> None:
+    """Make ``registry`` the one ``REGISTRY`` reads, once ([`antislip.control`][] does it on
+    import, with the built-in controllers)."""
+    if REGISTRY.names():
+        raise RuntimeError("the built-in controllers are installed already")
+    object.__setattr__(REGISTRY, "_installed", registry)
 
 
-def oracle_controller(
-    oracle: OracleParams | None = None,
-    pi: PIParams | None = None,
-    vehicle: VehicleParams | None = None,
-) -> VelocityControllerSpec:
-    """Spec of the told-the-grip oracle: not a controller a robot could field (tyre PI).
-
-    The wheel loads default to the static loads of ``vehicle`` (Table 1 by default).
-    """
-    prm = pi or DESIGNED_TYRE_PI
-    orc = oracle or OracleParams.from_vehicle(vehicle)
-    return VelocityControllerSpec(
-        "oracle", Controller.ORACLE.code, oracle_packed(prm, orc), oracle_initial_state(prm.tau_max)
-    )
-
-
-def dhp_controller_spec(controller: DHPController) -> VelocityControllerSpec:
-    """Spec of the adaptive critic starting from ``controller``'s weights (copied)."""
-    return VelocityControllerSpec(
-        "dhp", dhp_code(controller.settings), controller.packed, controller.state.copy()
-    )
-
-
-def dhp_code(settings: DHPSettings) -> int:
-    """The dispatch code of the preset's kernel (``paper``: the controller's, ``deploy``:
-    `antislip.names.DHP_DEPLOY_CODE`)."""
-    return DHP_DEPLOY_CODE if settings.preset == "deploy" else Controller.DHP.code
-
-
-def dhp_controller(
-    settings: DHPSettings | None = None,
-    seed: int = 0,
-    params: VehicleParams | None = None,
-    T: float = 0.01,
-) -> VelocityControllerSpec:
-    """Spec of a fresh DHP controller: weights from ``seed`` (as [`DHPController`][])."""
-    st = settings or DHPSettings()
-    vehicle = params or VehicleParams()
-    return VelocityControllerSpec(
-        "dhp", dhp_code(st), st.packed(vehicle, T), initial_state(st, vehicle, T, seed)
-    )
-
-
-def _dhp_build(c: BuildContext) -> VelocityControllerSpec:
-    if c.start is not None:
-        return dhp_controller_spec(c.start)
-    return dhp_controller(c.params, c.seed, c.vehicle, c.T)
-
-
-def _mtte(pi: PIParams, m: Any) -> VelocityControllerSpec:  # entries: the tyre PI (its design's)
-    p, s0 = mt.mtte_packed(pi, m), mt.mtte_initial_state(pi.tau_max)
-    return VelocityControllerSpec("mtte", mt.MTTE_CODE, p, s0)
-
-
-def _regulator(pi: PIParams, r: Any) -> VelocityControllerSpec:  # as MTTE
-    p, s0 = sr.slip_regulator_packed(pi, r), sr.slip_regulator_initial_state(r, pi.tau_max)
-    return VelocityControllerSpec("slip-regulator", sr.SLIP_REGULATOR_CODE, p, s0)
-
-
-# --- the built-in controllers: entries ------------------------------------------------------
-
-#: ``[controller.pi]``: the PI's gains (also what traction control and the oracle run on).
-PI_TABLE = ParamTable("pi", PIParams, {"tyre": DESIGNED_TYRE_PI, "*": DESIGNED_PI}, ("T",))
-#: ``[controller.fuzzy]``: the fuzzy PI's scales.
-FUZZY_TABLE = ParamTable(
-    "fuzzy", FuzzyVelocityParams, {"tyre": DESIGNED_TYRE_FUZZY, "*": DESIGNED_FUZZY}
-)
-
-#: ``[controller.dhp]``: the adaptive critic's settings, read by the presets' rules.
-DHP_TABLE = ParamTable("dhp", DHPSettings, {"*": DHPSettings()}, own_rules=True)
-
-_PI = ControllerEntry(
-    "pi",
-    Controller.PI.code,
-    lambda c: pi_controller(c.params),
-    PI_TABLE,
-    python=PIController,
-    from_python=lambda o: pi_controller(o.params),
-    suite_rank=0,
-)
-_FUZZY = ControllerEntry(
-    "fuzzy",
-    Controller.FUZZY.code,
-    lambda c: fuzzy_controller(c.params),
-    FUZZY_TABLE,
-    python=FuzzyVelocityController,
-    from_python=lambda o: fuzzy_controller(o.params),
-    suite_rank=1,
-)
-_DHP = ControllerEntry(
-    "dhp",
-    Controller.DHP.code,
-    _dhp_build,
-    DHP_TABLE,
-    python=DHPController,
-    from_python=dhp_controller_spec,
-    learns=True,
-    extra_codes=(DHP_DEPLOY_CODE,),
-    suite_rank=None,  # the suite runs two pretrained critics of its own (dhp-paper, dhp-deploy)
-)
-_TRACTION = ControllerEntry(
-    "traction",
-    Controller.TRACTION.code,
-    lambda c: traction_controller(c.params, c.designs.get("slip_limiter"), c.vehicle),
-    PI_TABLE,
-    python=TractionController,
-    from_python=lambda o: traction_controller(o.pi, o.limiter, o.vehicle),
-    measures_wheels=True,
-    plant="tyre",
-    suite_rank=2,
-)
-_ORACLE = ControllerEntry(
-    "oracle",
-    Controller.ORACLE.code,
-    lambda c: oracle_controller(None, c.params, c.vehicle),
-    PI_TABLE,
-    python=OracleController,
-    from_python=lambda o: oracle_controller(o.oracle, o.pi),
-    measures_wheels=True,
-    upper_bound=True,
-    plant="tyre",
-    suite_rank=100,
-)
-
-
-def _design_pi(c: BuildContext) -> PIParams:
-    # The PI the traction designs were made over, at the scenario's sampling interval (its
-    # integrators and the force estimate's backward difference run on the loop's T).
-    return dataclasses.replace(DESIGNED_TYRE_PI, T=c.T)
-
-
-_MTTE = ControllerEntry(
-    "mtte", mt.MTTE_CODE, lambda c: _mtte(_design_pi(c), c.params.params(c.vehicle)),
-    ParamTable("mtte", mt.MTTESettings, {"*": mt.MTTESettings()}), python=mt.MTTEController,
-    from_python=lambda o: _mtte(o.pi, o.mtte), measures_wheels=True, plant="tyre",
-    help="maximum transmissible torque estimation over the PI (Yin, Oh and Hori 2009)",
-    suite_rank=10,
-)  # fmt: skip
-_REGULATOR = ControllerEntry(
-    "slip-regulator", sr.SLIP_REGULATOR_CODE,
-    lambda c: _regulator(_design_pi(c), c.params.params(c.vehicle)),
-    ParamTable("slip-regulator", sr.SlipRegulatorSettings, {"*": sr.SlipRegulatorSettings()}),
-    python=sr.SlipRegulatorController, from_python=lambda o: _regulator(o.pi, o.regulator),
-    measures_wheels=True, plant="tyre",
-    help="slip-ratio regulator on an optimal-slip estimate over the PI (Sunusi et al. 2021)",
-    suite_rank=11,
-)  # fmt: skip
-
-#: The built-in controllers, in the order the command line lists them.
-REGISTRY = ControllerRegistry(
-    (_FUZZY, _PI, _DHP, _TRACTION, _ORACLE, _MTTE, _REGULATOR),
-    tables=(DHP_TABLE, PI_TABLE, FUZZY_TABLE),
-)
 #: :data:`REGISTRY` under the name the package exports (``antislip.CONTROLLER_REGISTRY``).
 CONTROLLER_REGISTRY = REGISTRY
 
 
 __all__ = [
     "CONTROLLER_REGISTRY",
-    "DHP_TABLE",
-    "FUZZY_TABLE",
-    "PI_TABLE",
     "REGISTRY",
+    "ActiveRegistry",
     "BuildContext",
     "ControllerEntry",
     "ControllerRegistry",
     "ParamTable",
     "VelocityControllerSpec",
-    "dhp_code",
-    "dhp_controller",
-    "dhp_controller_spec",
-    "fuzzy_controller",
-    "oracle_controller",
-    "pi_controller",
-    "traction_controller",
+    "install_builtins",
 ]

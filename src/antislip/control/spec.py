@@ -15,9 +15,7 @@ from __future__ import annotations
 
 from typing import Protocol, runtime_checkable
 
-from antislip.control.registry import (
-    REGISTRY,
-    VelocityControllerSpec,
+from antislip.control.builtin_controllers import (
     dhp_controller,
     dhp_controller_spec,
     fuzzy_controller,
@@ -25,6 +23,7 @@ from antislip.control.registry import (
     pi_controller,
     traction_controller,
 )
+from antislip.control.registry import REGISTRY, VelocityControllerSpec
 from antislip.errors import AntislipInputError
 
 
