@@ -18,6 +18,8 @@ from antislip.app import run_kinds as runner
 from antislip.app.resolve import load_scenario
 from antislip.app.schema import KINDS, LearnSpec, SimulateSpec
 from antislip.app.toml_writer import dumps_toml
+from antislip.config import records
+from antislip.config.plant_keys import PlantSpec
 from antislip.control.dhp_controller import DHPSettings
 from antislip.errors import AntislipInputError
 from antislip.io import read_npz
@@ -81,11 +83,13 @@ def test_help_shows_the_records_defaults() -> None:
 def test_help_follows_a_changed_record_default(monkeypatch: pytest.MonkeyPatch) -> None:
     """The help text reads the records, so a new default shows without editing the CLI."""
 
-    @dataclasses.dataclass(frozen=True)
-    class Slower(PlantConfig):
-        T: float = 0.02
+    declared_T = {f.name: f for f in dataclasses.fields(PlantSpec)}["T"].metadata
 
-    monkeypatch.setattr(flags, "PlantConfig", Slower)
+    @dataclasses.dataclass(frozen=True)
+    class Slower(PlantSpec):
+        T: float = dataclasses.field(default=0.02, metadata=declared_T)
+
+    monkeypatch.setitem(records.KEYED_TABLES, "plant", Slower)
     monkeypatch.setattr(flags, "DHPSettings", lambda: DHPSettings(alpha=0.25))
     assert "sampling interval [s] (default 0.02)" in _help("simulate")
     assert "action learning rate (default 0.25)" in _help("learn")

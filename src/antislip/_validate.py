@@ -4,10 +4,19 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
+from dataclasses import field
+from typing import Any
 
 import numpy as np
 
 from antislip.errors import AntislipInputError
+
+
+def declared(default: Any, **meta: Any) -> Any:
+    """A dataclass field with default ``default`` declared as a scenario key, for a record
+    below the configuration layer (``meta``: the parameters of
+    [`antislip.config.keys.Key`][], read by [`antislip.config.keys.keys_of`][])."""
+    return field(default=default, metadata={"key": dict(meta)})
 
 
 def finite(name: str, value: float) -> float:

@@ -2,10 +2,10 @@
 
 Every scenario flag defaults to ``None`` (not given), so a flag left out never overrides a
 scenario file or a default; its help text shows the default the scenario takes, read from
-the records ([`PlantConfig`][antislip.model.plant.PlantConfig],
-[`DHPSettings`][antislip.control.dhp_controller.DHPSettings], the ``*Spec`` records of
-[`antislip.app.schema`][]), so no default is written twice. `SCENARIO_KEYS` maps each
-command's flags to the scenario key paths they set.
+the records (the declared keys of [`antislip.config.plant_keys`][] and the ``*Spec``
+records of [`antislip.config.records`][], whose flags come from the declarations too, and
+[`DHPSettings`][antislip.control.dhp_controller.DHPSettings]), so no default is written
+twice. `SCENARIO_KEYS` maps each command's flags to the scenario key paths they set.
 """
 
 from __future__ import annotations
@@ -27,13 +27,12 @@ from antislip.app.schema import (
     field_default,
 )
 from antislip.app.sweep_flags import add_dask_arg, add_sweep_parser
-from antislip.config.keys import add_key_flags, float_list, keys_of, show_value
-from antislip.config.records import KEYED_TABLES, keyed_record
+from antislip.config.keys import add_key_flags, flag_dest, float_list, key_flags, show_value
+from antislip.config.records import keyed_record
 from antislip.control.dhp_controller import DHPSettings
 from antislip.control.dhp_settings import DEPLOY_PRETRAIN_STEPS
 from antislip.control.registry import REGISTRY
 from antislip.model.params import VehicleParams
-from antislip.model.plant import PlantConfig
 
 #: The example scenario ``antislip run --help`` names (a test checks that it exists).
 RUN_EXAMPLE = "examples/sim1_learning.toml"
@@ -44,11 +43,6 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
-
-
-def _float_pair(text: str) -> tuple[float, float]:
-    a, b = float_list(2)(text)
-    return a, b
 
 
 def _float_triple(text: str) -> tuple[float, float, float]:
@@ -99,47 +93,57 @@ def _dhp(name: str) -> str:
 
 # --- the flags of each command, as scenario key paths -------------------------------------
 
-#: Each command's flags (argparse dests) as scenario key paths, besides the flags of the
-#: declared keys of its table (:data:`~antislip.config.records.KEYED_TABLES`).
+#: Each command's flags (argparse dests) as scenario key paths, besides the flags of its
+#: declared keys (`DECLARED_FLAGS`).
 _OTHER_KEYS: dict[str, dict[str, str]] = {
     "simulate": {
-        "road": "road.name", "variant": "plant.variant", "smoothing": "road.smoothing",
-        "T": "plant.T", "substeps": "plant.substeps", "friction": "vehicle.wheel_friction",
-        "disturbance": "plant.disturbance", "seed": "plant.disturbance_seed",
-        "out": "output.folder",
+        "road": "road.name", "smoothing": "road.smoothing",
+        "friction": "vehicle.wheel_friction", "out": "output.folder",
     },
     "learn": {
         "seed": "seed", "alpha": "controller.dhp.alpha",
         "eta": "controller.dhp.eta", "gamma": "controller.dhp.gamma",
         "copy_period": "controller.dhp.copy_period", "model": "controller.dhp.model",
-        "preset": "controller.dhp.preset",
-        "variant": "plant.variant", "T": "plant.T", "substeps": "plant.substeps",
-        "out": "output.folder",
+        "preset": "controller.dhp.preset", "out": "output.folder",
     },
     "track": {
         "controller": "controller.name", "weights": "controller.weights",
         "pretrain_steps": "controller.pretrain_steps", "seed": "seed",
         "preset": "controller.dhp.preset",
-        "road": "road.name", "variant": "plant.variant", "smoothing": "road.smoothing",
-        "T": "plant.T", "substeps": "plant.substeps", "friction": "vehicle.wheel_friction",
-        "disturbance": "plant.disturbance", "disturbance_seed": "plant.disturbance_seed",
-        "out": "output.folder",
+        "road": "road.name", "smoothing": "road.smoothing",
+        "friction": "vehicle.wheel_friction", "out": "output.folder",
     },
     "reproduce": {"out": "output.folder", "seed": "seed", "weights": "controller.weights"},
     "montecarlo": {"out": "output.folder", "seed": "seed"},
 }  # fmt: skip
 
+#: Each command's tables whose declared keys ([`antislip.config.keys.key`][]) give it
+#: flags: (table, which fields, as `antislip.config.keys.key_flags` takes them; None: all).
+DECLARED_FLAGS: dict[str, tuple[tuple[str, Mapping[str, str | None] | None], ...]] = {
+    "simulate": (("plant", {**dict.fromkeys(("variant", "T", "substeps", "disturbance")),
+                            "disturbance_seed": "--seed"}), ("simulate", None)),
+    "learn": (("plant", dict.fromkeys(("variant", "T", "substeps"))), ("learn", None)),
+    "track": (("plant", None), ("track", None)),
+    "reproduce": (("reproduce", None),),
+    "montecarlo": (("montecarlo", None),),
+}  # fmt: skip
+
+
+def _add_declared(p: argparse.ArgumentParser, command: str) -> None:
+    """The flags of ``command``'s declared keys (`DECLARED_FLAGS`)."""
+    for table, only in DECLARED_FLAGS[command]:
+        add_key_flags(p, table, keyed_record(table), only)
+
 
 class _ScenarioKeys(Mapping[str, dict[str, str]]):
-    """Command -> {flag dest: key path}: the flags above, and those of the declared keys of
-    the command's table, read from the records when asked (a key declared later shows)."""
+    """Command -> {flag dest: key path}: the flags above, and those of the command's declared
+    keys, read from the records when asked (a key declared later shows)."""
 
     def __getitem__(self, command: str) -> dict[str, str]:
         keyed = {}
-        if command in KEYED_TABLES:
-            for name, k in keys_of(keyed_record(command)).items():
-                if k.flag is not None:
-                    keyed[k.flag.lstrip("-").replace("-", "_")] = f"{command}.{name}"
+        for table, only in DECLARED_FLAGS[command]:
+            for name, flag in key_flags(keyed_record(table), only).items():
+                keyed[flag_dest(flag)] = f"{table}.{name}"
         return {**_OTHER_KEYS[command], **keyed}
 
     def __iter__(self) -> Iterator[str]:
@@ -159,41 +163,21 @@ NAME_LISTS = ("variants", "controllers")
 # --- the parser -----------------------------------------------------------------------------
 
 
-def _add_plant_args(p: argparse.ArgumentParser, kind: str, disturbance_seed: str) -> None:
-    """The flags of the simulated robot and its ground (``disturbance_seed``: its flag)."""
+def _add_road_args(p: argparse.ArgumentParser, kind: str) -> None:
+    """The flags of the ground and the wheels (the plant's own come from its declared keys)."""
     p.add_argument(
         "--road",
         help=f"road1, road2, road3, constant:RHO or surface:NAME (default {DEFAULT_ROAD[kind]})",
-    )
-    p.add_argument(
-        "--variant",
-        help=f"slip model: paper, traction or tyre ({_default(PlantConfig, 'variant')})",
     )
     p.add_argument(
         "--smoothing",
         type=float,
         help=f"zone-edge blend width [m] ({_default(RoadSpec, 'smoothing')}: hard edges)",
     )
-    p.add_argument("--T", type=float, help=f"sampling interval [s] ({_default(PlantConfig, 'T')})")
-    p.add_argument(
-        "--substeps",
-        type=int,
-        help=f"RK4 sub-steps per interval ({_default(PlantConfig, 'substeps')})",
-    )
     p.add_argument(
         "--friction",
         type=float,
         help=f"viscous wheel friction [N m s/rad] ({_default(VehicleParams, 'wheel_friction')})",
-    )
-    p.add_argument(
-        "--disturbance", type=_float_pair, metavar="A_V,A_OMEGA",
-        help="bounds of a seeded uniform disturbance [N, N m] "
-        f"({_default(PlantConfig, 'disturbance')}: none)",
-    )  # fmt: skip
-    p.add_argument(
-        disturbance_seed,
-        type=int,
-        help=f"seed of the disturbance ({_default(PlantConfig, 'seed')})",
     )
 
 
@@ -209,8 +193,8 @@ def _add_simulate(sub: Any) -> None:
     sim = sub.add_parser(
         "simulate", help="drive the robot open loop and plot its path over the zone map"
     )
-    _add_plant_args(sim, "simulate", "--seed")
-    add_key_flags(sim, "simulate", keyed_record("simulate"))
+    _add_road_args(sim, "simulate")
+    _add_declared(sim, "simulate")
     sim.add_argument("--out", help=_out_help("simulate"))
     _add_scenario_arg(sim)
 
@@ -226,19 +210,7 @@ def _add_learn(sub: Any) -> None:
     lrn.add_argument("--copy-period", type=int, help=f"critic copy period ({_dhp('copy_period')})")
     lrn.add_argument("--model", help=f"vehicle model: fixed or rls ({_dhp('model')})")
     lrn.add_argument("--preset", help=PRESET_HELP)
-    lrn.add_argument(
-        "--variant",
-        help=f"slip model: paper, traction or tyre ({_default(PlantConfig, 'variant')})",
-    )
-    lrn.add_argument(
-        "--T", type=float, help=f"sampling interval [s] ({_default(PlantConfig, 'T')})"
-    )
-    lrn.add_argument(
-        "--substeps",
-        type=int,
-        help=f"RK4 sub-steps per interval ({_default(PlantConfig, 'substeps')})",
-    )
-    add_key_flags(lrn, "learn", keyed_record("learn"))
+    _add_declared(lrn, "learn")
     lrn.add_argument("--out", help=_out_help("learn"))
     _add_scenario_arg(lrn)
     add_long_run_args(lrn)
@@ -278,8 +250,8 @@ def _add_track(sub: Any) -> None:
         type=int,
         help=f"seed of the DHP weights and pretraining ({_default(Scenario, 'seed')})",
     )
-    _add_plant_args(trk, "track", "--disturbance-seed")
-    add_key_flags(trk, "track", keyed_record("track"))
+    _add_road_args(trk, "track")
+    _add_declared(trk, "track")
     trk.add_argument("--out", help=_out_help("track"))
     _add_scenario_arg(trk)
 
@@ -288,7 +260,7 @@ def _add_reproduce(sub: Any) -> None:
     rep = sub.add_parser("reproduce", help="Simulations 1-3 of the paper, figures and REPORT.md")
     rep.add_argument("--out", help=_out_help("reproduce"))
     rep.add_argument("--seed", type=int, help=f"Simulation 1 seed ({_default(Scenario, 'seed')})")
-    add_key_flags(rep, "reproduce", keyed_record("reproduce"))
+    _add_declared(rep, "reproduce")
     rep.add_argument(
         "--weights", help="start Simulation 2 from this weights file, skip Simulation 1"
     )
@@ -303,7 +275,7 @@ def _add_montecarlo(sub: Any) -> None:
     mc.add_argument(
         "--seed", type=int, help=f"first seed / road seed ({_default(Scenario, 'seed')})"
     )
-    add_key_flags(mc, "montecarlo", keyed_record("montecarlo"))
+    _add_declared(mc, "montecarlo")
     add_dask_arg(mc, threads="numba threads (default: all cores)")
     mc.add_argument("--quiet", action="store_true", help="no progress bar")
     mc.add_argument("--out", help=_out_help("montecarlo"))

@@ -6,6 +6,10 @@ one declaration come the reader's check of the value ([`read_keys`][]), the writ
 in the resolved ``scenario.toml`` ([`write_keys`][]), the flag and its help text
 ([`add_key_flags`][]), ``--set`` (any key the reader knows) and the keys a sweep can vary
 ([`sweepable_keys`][]). Adding a numeric key to a record is one field.
+
+A record below this layer (the faults of [`antislip.loops.faults`][]) declares its keys the
+same way without importing it: [`antislip._validate.declared`][] puts the same parameters,
+as a plain mapping, in the field's metadata, and [`keys_of`][] reads either.
 """
 
 from __future__ import annotations
@@ -63,6 +67,8 @@ class Key:
         What ``--help`` says for the default (None: ``default VALUE``; "": nothing).
     conv : callable, optional
         A converter ``conv(key_path, value)`` of its own, instead of the kind's.
+    allow_inf : bool
+        Whether a ``float`` key takes ``inf`` (``faults.torque_saturation``: none).
     """
 
     kind: str
@@ -78,6 +84,7 @@ class Key:
     metavar: str | None = None
     default_text: str | None = None
     conv: Callable[[str, Any], Any] | None = None
+    allow_inf: bool = False
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS_OF_VALUE:
@@ -92,7 +99,9 @@ class Key:
             hi = None if self.hi is None else int(self.hi)
             return lambda k, v: to_int(k, v, lo, hi)
         if self.kind == "float":
-            return lambda k, v: to_float(k, v, lo=self.lo, lo_open=self.lo_open, hi=self.hi)
+            return lambda k, v: to_float(
+                k, v, lo=self.lo, lo_open=self.lo_open, hi=self.hi, allow_inf=self.allow_inf
+            )
         if self.kind == "str":
             return lambda k, v: to_str(k, v, self.choices)
         if self.kind == "floats":
@@ -116,8 +125,19 @@ def key(default: Any, **meta: Any) -> Any:
 
 
 def keys_of(cls: type) -> dict[str, Key]:
-    """The declared keys of the record ``cls``, by field name, in field order."""
-    return {f.name: f.metadata["key"] for f in fields(cls) if "key" in f.metadata}
+    """The declared keys of the record ``cls``, by field name, in field order (a key given
+    as a mapping, [`antislip._validate.declared`][], is read as a [`Key`][])."""
+    out = {}
+    for f in fields(cls):
+        if "key" in f.metadata:
+            k = f.metadata["key"]
+            out[f.name] = k if isinstance(k, Key) else Key(**k)
+    return out
+
+
+def converters(cls: type, base: Path) -> dict[str, Callable[[str, Any], Any]]:
+    """Each declared key of ``cls`` -> the check of its value (paths relative to ``base``)."""
+    return {name: k.converter(base) for name, k in keys_of(cls).items()}
 
 
 def read_keys(
@@ -178,8 +198,32 @@ def key_help(k: Key, default: Any) -> str:
     return f"{text} ({shown})" if shown else text
 
 
-def add_key_flags(parser: argparse.ArgumentParser, table: str, cls: type) -> dict[str, str]:
-    """Add the flags of the declared keys of ``cls`` (table ``table``) to ``parser``.
+def key_flags(cls: type, only: Mapping[str, str | None] | None = None) -> dict[str, str]:
+    """The flags of the declared keys of ``cls``: field name -> flag (``--steps``).
+
+    ``only`` (field name -> flag, None: its declared one) keeps the flags of those fields
+    alone, under the names it gives (``disturbance_seed`` is ``--seed`` on ``simulate``).
+    """
+    declared = {n: k.flag for n, k in keys_of(cls).items()}
+    if only is None:
+        return {n: f for n, f in declared.items() if f is not None}
+    out = {n: f if f is not None else declared[n] for n, f in only.items()}
+    return {n: f for n, f in out.items() if f is not None}
+
+
+def flag_dest(flag: str) -> str:
+    """The argparse dest of ``flag`` (``--sim1-steps``: ``sim1_steps``)."""
+    return flag.lstrip("-").replace("-", "_")
+
+
+def add_key_flags(
+    parser: argparse.ArgumentParser,
+    table: str,
+    cls: type,
+    only: Mapping[str, str | None] | None = None,
+) -> dict[str, str]:
+    """Add the flags of the declared keys of ``cls`` (table ``table``) to ``parser``
+    (``only``: as [`key_flags`][]).
 
     Returns
     -------
@@ -188,8 +232,9 @@ def add_key_flags(parser: argparse.ArgumentParser, table: str, cls: type) -> dic
     """
     default = cls()
     dests: dict[str, str] = {}
+    chosen = key_flags(cls, only)
     for name, k in keys_of(cls).items():
-        if k.flag is None:
+        if name not in chosen:
             continue
         kwargs: dict[str, Any] = {"help": key_help(k, getattr(default, name))}
         if k.kind in ("int", "float"):
@@ -198,7 +243,7 @@ def add_key_flags(parser: argparse.ArgumentParser, table: str, cls: type) -> dic
             kwargs["type"] = float_list(k.n)
         if k.metavar is not None:
             kwargs["metavar"] = k.metavar
-        action = parser.add_argument(k.flag, **kwargs)
+        action = parser.add_argument(chosen[name], **kwargs)
         dests[action.dest] = f"{table}.{name}"
     return dests
 
@@ -224,8 +269,11 @@ __all__ = [
     "KINDS_OF_VALUE",
     "Key",
     "add_key_flags",
+    "converters",
+    "flag_dest",
     "float_list",
     "key",
+    "key_flags",
     "key_help",
     "keys_of",
     "read_keys",

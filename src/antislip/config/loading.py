@@ -17,7 +17,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -31,15 +31,14 @@ from antislip.config.checks import (
     record,
     suggest,
     to_float,
-    to_floats,
     to_int,
     to_names,
-    to_path_text,
     to_str,
     to_vertices,
 )
 from antislip.config.dhp_keys import dhp_settings, weights_file
-from antislip.config.keys import keys_of, read_keys
+from antislip.config.keys import converters, keys_of, read_keys
+from antislip.config.plant_keys import PlantSpec
 from antislip.config.reading import apply_overrides, read_command_csv, read_scenario_file
 from antislip.config.records import (
     ALL_SECTIONS,
@@ -48,7 +47,6 @@ from antislip.config.records import (
     DEFAULT_ROAD,
     KINDS,
     MAX_STEPS,
-    MAX_SUBSTEPS,
     MAX_ZONES,
     SCENARIO_TAGS,
     SECTIONS,
@@ -71,8 +69,7 @@ from antislip.control.path import PathParams
 from antislip.control.posture import PostureParams
 from antislip.control.registry import REGISTRY, ParamTable
 from antislip.errors import AntislipInputError
-from antislip.loops.faults import NO_FAULTS, WHEELS, Faults
-from antislip.model.params import VARIANTS, VehicleParams
+from antislip.model.params import VehicleParams
 from antislip.model.plant import PlantConfig
 from antislip.model.roads import ROAD_ZONE_VALUES, Polygon, Rectangle
 from antislip.model.surfaces import parse_surface_key
@@ -117,11 +114,6 @@ def load_scenario(
         raise AntislipInputError(f"{where}{exc}") from None
 
 
-def _default(name: str) -> Any:
-    """The default of [`Scenario`][] field ``name`` (those follow ``PlantConfig``'s)."""
-    return field_default(Scenario, name)
-
-
 def _resolve(raw: dict[str, Any], base: Path, source: str | None) -> Scenario:
     """The scenario of the raw tables ``raw``; relative paths are taken from ``base``."""
     top = Table(raw, "", TOP_KEYS)
@@ -135,8 +127,9 @@ def _resolve(raw: dict[str, Any], base: Path, source: str | None) -> Scenario:
                 f"{' or '.join(map(repr, users))}); remove it"
             )
     seed = top.get("seed", lambda k, v: to_int(k, v, 0), field_default(Scenario, "seed"))
-    out_t = top.sub("output", ("folder",))
-    output = out_t.get("folder", to_path_text, DEFAULT_OUTPUT[kind])
+    out_cls = keyed_record("output")
+    out_t = top.sub("output", keys_of(out_cls))
+    output = out_t.get("folder", converters(out_cls, base)["folder"], DEFAULT_OUTPUT[kind])
     veh_t = top.sub("vehicle", field_names(VehicleParams))
     vehicle = record(veh_t, VehicleParams, VehicleParams(), all_numbers(VehicleParams))
     scn: dict[str, Any] = {"kind": kind, "seed": seed, "output": output, "vehicle": vehicle}
@@ -145,22 +138,10 @@ def _resolve(raw: dict[str, Any], base: Path, source: str | None) -> Scenario:
             raise AntislipInputError(f"tags belong to kind = 'track', not {kind!r}; remove them")
         scn["tags"] = to_names("tags", raw["tags"], SCENARIO_TAGS)
     if "plant" in SECTIONS[kind]:
-        pl = top.sub("plant", ("variant", "T", "substeps", "disturbance", "disturbance_seed"))
-        scn["variant"] = pl.get("variant", lambda k, v: to_str(k, v, VARIANTS), _default("variant"))
-        scn["T"] = pl.get("T", lambda k, v: to_float(k, v, lo=0.0, hi=1.0), _default("T"))
-        scn["substeps"] = pl.get(
-            "substeps", lambda k, v: to_int(k, v, 1, MAX_SUBSTEPS), _default("substeps")
-        )
-        dist = pl.get("disturbance", lambda k, v: to_floats(k, v, 2), _default("disturbance"))
-        for i, d in enumerate(dist):
-            if d < 0.0:
-                raise bad(f"plant.disturbance[{i}]", d, "must be a number >= 0")
-        scn["disturbance"] = dist
-        scn["disturbance_seed"] = pl.get(
-            "disturbance_seed", lambda k, v: to_int(k, v, 0), _default("disturbance_seed")
-        )
+        plc = keyed_record("plant")
+        scn["plant"] = plc(**read_keys(top.sub("plant", keys_of(plc)), plc, plc(), base))
         scn["road"] = _road(top, DEFAULT_ROAD[kind])
-    T = scn.get("T", _default("T"))
+    T = scn["plant"].T if "plant" in scn else PlantSpec().T
     if kind == "simulate":
         sim = keyed_record("simulate")
         scn["simulate"] = _simulate(top.sub("simulate", keys_of(sim)), base, T, sim)
@@ -189,11 +170,11 @@ def _resolve(raw: dict[str, Any], base: Path, source: str | None) -> Scenario:
                 f"at most {MAX_STEPS}"
             )
     if "controller" in SECTIONS[kind]:
-        scn["controller"] = _controller(top, kind, base, vehicle, T, scn.get("variant", ""))
+        variant = scn["plant"].variant if "plant" in scn else ""
+        scn["controller"] = _controller(top, kind, base, vehicle, T, variant)
     if "faults" in SECTIONS[kind]:
-        scn["faults"] = record(
-            top.sub("faults", field_names(Faults)), Faults, NO_FAULTS, _FAULT_CONVS
-        )
+        flc = keyed_record("faults")
+        scn["faults"] = record(top.sub("faults", keys_of(flc)), flc, flc(), converters(flc, base))
     if kind == "reproduce":
         cls = keyed_record("reproduce")
         rep = top.sub("reproduce", keys_of(cls))
@@ -214,20 +195,6 @@ def _montecarlo(t: Table, base: Path, cls: type) -> MonteCarloSpec:
     weights = weights_file(t, base, plant.params, plant.T)
     values = read_keys(t, cls, d, base, skip=("rho_range", "weights"))
     return cls(**values, rho_range=rho, weights=weights)
-
-
-_FAULT_CONVS: dict[str, Callable[[str, Any], Any]] = {
-    "noise_v": lambda k, v: to_float(k, v, lo=0.0, lo_open=False),
-    "noise_omega": lambda k, v: to_float(k, v, lo=0.0, lo_open=False),
-    "noise_seed": lambda k, v: to_int(k, v, 0),
-    "torque_saturation": lambda k, v: to_float(k, v, lo=0.0, allow_inf=True),
-    "weak_wheel": lambda k, v: to_str(k, v, WHEELS),
-    "weak_factor": lambda k, v: to_float(k, v, lo=0.0, hi=1.0),
-    "grip_loss_wheel": lambda k, v: to_str(k, v, WHEELS),
-    "grip_loss_time": lambda k, v: to_float(k, v, lo=0.0, lo_open=False),
-    "grip_loss_rho": lambda k, v: to_float(k, v, lo=0.0, hi=1.0),
-    "noise_wheel": lambda k, v: to_float(k, v, lo=0.0, lo_open=False),
-}
 
 
 def _road(top: Table, default_name: str) -> RoadSpec:

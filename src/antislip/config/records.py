@@ -22,6 +22,7 @@ from typing import Any
 
 from antislip.config.checks import bad, to_floats
 from antislip.config.keys import key, write_keys
+from antislip.config.plant_keys import OutputSpec, PlantSpec
 from antislip.control.baselines import FuzzyVelocityParams, PIParams
 from antislip.control.dhp_controller import DHPSettings
 from antislip.control.gains import DESIGNED_FUZZY, DESIGNED_PI
@@ -332,8 +333,12 @@ class TrackSpec:
 
 
 #: The record of each table whose keys are declared with :func:`~antislip.config.keys.key`
-#: (read, written and flagged from the declarations).
+#: (or, below this layer, :func:`~antislip._validate.declared`): read, written, flagged and
+#: set from the declarations.
 KEYED_TABLES: dict[str, type] = {
+    "output": OutputSpec,
+    "plant": PlantSpec,
+    "faults": Faults,
     "simulate": SimulateSpec,
     "learn": LearnSpec,
     "track": TrackSpec,
@@ -359,11 +364,7 @@ class Scenario:
     seed: int = 0
     output: str = "out"
     vehicle: VehicleParams = field(default_factory=VehicleParams)
-    variant: str = field_default(PlantConfig, "variant")
-    T: float = field_default(PlantConfig, "T")
-    substeps: int = field_default(PlantConfig, "substeps")
-    disturbance: tuple[float, float] = field_default(PlantConfig, "disturbance")
-    disturbance_seed: int = field_default(PlantConfig, "seed")
+    plant: PlantSpec = PlantSpec()
     road: RoadSpec | None = None
     simulate: SimulateSpec | None = None
     learn: LearnSpec | None = None
@@ -379,6 +380,31 @@ class Scenario:
 
     # -- what the existing APIs take -----------------------------------------------------------
     @property
+    def variant(self) -> str:
+        """``plant.variant``: the slip model."""
+        return self.plant.variant
+
+    @property
+    def T(self) -> float:  # noqa: N802 (the paper's symbol)
+        """``plant.T``: the sampling interval [s]."""
+        return self.plant.T
+
+    @property
+    def substeps(self) -> int:
+        """``plant.substeps``: RK4 sub-steps per interval."""
+        return self.plant.substeps
+
+    @property
+    def disturbance(self) -> tuple[float, float]:
+        """``plant.disturbance``: bounds of the uniform disturbance [N, N m]."""
+        return self.plant.disturbance
+
+    @property
+    def disturbance_seed(self) -> int:
+        """``plant.disturbance_seed``: seed of the disturbance."""
+        return self.plant.disturbance_seed
+
+    @property
     def extra_time(self) -> float:
         """``track.extra_time`` [s]: time run on after the path ends."""
         return (self.track or TrackSpec()).extra_time
@@ -393,15 +419,8 @@ class Scenario:
 
     def plant_config(self) -> PlantConfig:
         """The simulated robot and its ground."""
-        return PlantConfig(
-            params=self.vehicle,
-            variant=self.variant,
-            road=(self.road or RoadSpec("constant:1.0")).field(),
-            T=self.T,
-            substeps=self.substeps,
-            disturbance=self.disturbance,
-            seed=self.disturbance_seed,
-        )
+        road = (self.road or RoadSpec("constant:1.0")).field()
+        return PlantConfig(params=self.vehicle, road=road, **self.plant.config_values())
 
     # -- writing ---------------------------------------------------------------------------------
     def to_dict(self, relative_to: str | os.PathLike[str] | None = None) -> dict[str, Any]:
@@ -418,17 +437,11 @@ class Scenario:
         out: dict[str, Any] = {"kind": self.kind, "seed": self.seed}
         if self.tags:
             out["tags"] = list(self.tags)
-        out["output"] = {"folder": self.output}
+        out["output"] = write_keys(OutputSpec(self.output), rel)
         if "vehicle" in SECTIONS[self.kind]:
             out["vehicle"] = self.vehicle.to_dict()
         if self.road is not None:
-            out["plant"] = {
-                "variant": self.variant,
-                "T": self.T,
-                "substeps": self.substeps,
-                "disturbance": list(self.disturbance),
-                "disturbance_seed": self.disturbance_seed,
-            }
+            out["plant"] = write_keys(self.plant, rel)
             out["road"] = self.road.to_dict()
         if self.simulate is not None:
             out["simulate"] = write_keys(self.simulate, rel)
@@ -450,7 +463,7 @@ class Scenario:
                 ctl["pretrain_steps"] = c.pretrain_steps
             out["controller"] = ctl | c.table_dict()
         if "faults" in SECTIONS[self.kind]:
-            out["faults"] = dataclasses.asdict(self.faults)
+            out["faults"] = write_keys(self.faults, rel)
         if self.montecarlo is not None:
             out["montecarlo"] = write_keys(self.montecarlo, rel)
         if self.reproduce is not None:

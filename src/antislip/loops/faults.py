@@ -73,16 +73,28 @@ class Faults:
         reaches only controllers that measure wheel speeds.
     """
 
-    noise_v: float = 0.0
-    noise_omega: float = 0.0
-    noise_seed: int = 0
-    torque_saturation: float = math.inf
-    weak_wheel: str = "none"
-    weak_factor: float = 1.0
-    grip_loss_wheel: str = "none"
-    grip_loss_time: float = 0.0
-    grip_loss_rho: float = 0.2
-    noise_wheel: float = 0.0
+    noise_v: float = _validate.declared(0.0, kind="float", lo=0.0, lo_open=False, unit="m/s",
+                                        help="measurement noise on v (std)")  # fmt: skip
+    noise_omega: float = _validate.declared(0.0, kind="float", lo=0.0, lo_open=False,
+                                            unit="rad/s",
+                                            help="measurement noise on omega (std)")  # fmt: skip
+    noise_seed: int = _validate.declared(0, kind="int", help="seed of the noise streams")
+    torque_saturation: float = _validate.declared(math.inf, kind="float", lo=0.0, allow_inf=True,
+                                                  unit="N m",
+                                                  help="largest motor torque")  # fmt: skip
+    weak_wheel: str = _validate.declared("none", kind="str", choices=WHEELS,
+                                         help="the weakened wheel")  # fmt: skip
+    weak_factor: float = _validate.declared(1.0, kind="float", lo=0.0, hi=1.0,
+                                            help="what the weak wheel delivers")  # fmt: skip
+    grip_loss_wheel: str = _validate.declared("none", kind="str", choices=WHEELS,
+                                              help="the wheel that loses grip")  # fmt: skip
+    grip_loss_time: float = _validate.declared(0.0, kind="float", lo=0.0, lo_open=False,
+                                               unit="s", help="when it loses grip")  # fmt: skip
+    grip_loss_rho: float = _validate.declared(0.2, kind="float", lo=0.0, hi=1.0,
+                                              help="its grip from then on")  # fmt: skip
+    noise_wheel: float = _validate.declared(0.0, kind="float", lo=0.0, lo_open=False,
+                                            unit="rad/s",
+                                            help="encoder noise on each wheel (std)")  # fmt: skip
 
     def __post_init__(self) -> None:
         for name, (hi, unit) in FAULT_RANGES.items():
