@@ -52,6 +52,7 @@ from antislip.control.baselines import (
     pi_initial_state,
     pi_limited,
 )
+from antislip.control.traction import DesignedSettings, EncoderController
 from antislip.errors import AntislipInputError
 from antislip.model.params import VehicleParams
 
@@ -142,29 +143,18 @@ class MTTEParams:
 
 
 @dataclass(frozen=True)
-class MTTESettings:
+class MTTESettings(DesignedSettings):
     """The designed part of [`MTTEParams`][]: a scenario's ``[controller.mtte]`` table.
 
     The defaults are the design's (docs/baselines.md); the drivetrain figures come from the
-    robot the scenario drives ([`params`][]). Fields as [`MTTEParams`][]'.
+    robot the scenario drives (``params(vehicle)``). Fields as [`MTTEParams`][]'.
     """
+
+    PARAMS = MTTEParams
 
     alpha: float = MTTEParams.alpha
     tau: float = MTTEParams.tau
     torque_floor: float = MTTEParams.torque_floor
-
-    def __post_init__(self) -> None:
-        checked = MTTEParams(alpha=self.alpha, tau=self.tau, torque_floor=self.torque_floor)
-        for name in ("alpha", "tau", "torque_floor"):
-            object.__setattr__(self, name, getattr(checked, name))
-
-    def params(self, vehicle: VehicleParams) -> MTTEParams:
-        """These settings on ``vehicle``'s drivetrain ([`MTTEParams.for_vehicle`][])."""
-        return MTTEParams.for_vehicle(vehicle, **self.to_dict())
-
-    def to_dict(self) -> dict[str, float]:
-        """All fields as a plain dict."""
-        return asdict(self)
 
 
 def mtte_packed(pi: PIParams, mtte: MTTEParams) -> np.ndarray:
@@ -286,28 +276,17 @@ def mtte_velocity_control(
     return tl, tr
 
 
-class MTTEController:
+class MTTEController(EncoderController):
     """The MTTE traction controller (PI + maximum transmissible torque), with its state."""
 
-    #: It reads the wheel encoders: ``step(v, omega, v_d, omega_d, wl, wr)``.
-    measures_wheels = True
+    KERNEL = staticmethod(mtte_velocity_control)
 
     def __init__(self, pi: PIParams | None = None, mtte: MTTEParams | None = None) -> None:
         self.pi = pi or PIParams()
         self.mtte = mtte or MTTEParams()
         self._p = mtte_packed(self.pi, self.mtte)
-        self.state = mtte_initial_state(self.pi.tau_max)
+        self.reset()
 
-    def reset(self) -> None:
-        """Zero the integrators and the estimates."""
-        self.state = mtte_initial_state(self.pi.tau_max)
-
-    def step(
-        self, v: float, omega: float, v_d: float, omega_d: float, wl: float, wr: float
-    ) -> tuple[float, float]:
-        """(tau_l, tau_r) [N m] for measured (v, omega), commands and wheel speeds [rad/s]."""
-        x = _validate.finite_array("controller inputs", [v, omega, v_d, omega_d, wl, wr])
-        tl, tr = mtte_velocity_control(x[0], x[1], x[2], x[3], x[4], x[5], self.state, self._p)
-        return float(tl), float(tr)
-
-    __call__ = step
+    def initial(self) -> np.ndarray:
+        """Zero integrators and estimates, both wheel limits at the PI's tau_max."""
+        return mtte_initial_state(self.pi.tau_max)

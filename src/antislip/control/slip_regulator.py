@@ -56,7 +56,7 @@ from antislip.control.baselines import (
     pi_limited,
 )
 from antislip.control.mtte import delivered_torque, force_estimate
-from antislip.control.traction import estimated_slip
+from antislip.control.traction import DesignedSettings, EncoderController, estimated_slip
 from antislip.errors import AntislipInputError
 from antislip.model.params import VehicleParams
 from antislip.model.surfaces import DRY, ICE, SNOW, WET, Surface, burckhardt, optimal_slip
@@ -178,19 +178,17 @@ class SlipRegulatorParams:
         return d
 
 
-#: The fields of :class:`SlipRegulatorParams` a scenario sets (the rest are the robot's).
-_SETTINGS = ("k_i", "eta", "phi", "slip_floor", "slip_min", "v_guard", "tau_force", "saturation")
-
-
 @dataclass(frozen=True)
-class SlipRegulatorSettings:
+class SlipRegulatorSettings(DesignedSettings):
     """The designed part of [`SlipRegulatorParams`][]: a scenario's
     ``[controller.slip-regulator]`` table.
 
     The defaults are the design's (docs/baselines.md); the robot's figures come from the
     robot the scenario drives and the reference curves are the published four
-    ([`params`][]). Fields as [`SlipRegulatorParams`][]'.
+    (``params(vehicle)``). Fields as [`SlipRegulatorParams`][]'.
     """
+
+    PARAMS = SlipRegulatorParams
 
     k_i: float = SlipRegulatorParams.k_i
     eta: float = SlipRegulatorParams.eta
@@ -200,19 +198,6 @@ class SlipRegulatorSettings:
     v_guard: float = SlipRegulatorParams.v_guard
     tau_force: float = SlipRegulatorParams.tau_force
     saturation: float = SlipRegulatorParams.saturation
-
-    def __post_init__(self) -> None:
-        checked = SlipRegulatorParams(**self.to_dict())  # type: ignore[arg-type]
-        for name in _SETTINGS:
-            object.__setattr__(self, name, getattr(checked, name))
-
-    def params(self, vehicle: VehicleParams) -> SlipRegulatorParams:
-        """These settings for ``vehicle`` ([`SlipRegulatorParams.for_vehicle`][])."""
-        return SlipRegulatorParams.for_vehicle(vehicle, **self.to_dict())
-
-    def to_dict(self) -> dict[str, float]:
-        """All fields as a plain dict."""
-        return asdict(self)
 
 
 def slip_regulator_packed(pi: PIParams, reg: SlipRegulatorParams) -> np.ndarray:
@@ -371,11 +356,10 @@ def slip_regulator_control(
     return tl, tr
 
 
-class SlipRegulatorController:
+class SlipRegulatorController(EncoderController):
     """The slip-ratio regulator over the PI loop, holding its state between calls."""
 
-    #: It reads the wheel encoders: ``step(v, omega, v_d, omega_d, wl, wr)``.
-    measures_wheels = True
+    KERNEL = staticmethod(slip_regulator_control)
 
     def __init__(
         self, pi: PIParams | None = None, regulator: SlipRegulatorParams | None = None
@@ -383,18 +367,8 @@ class SlipRegulatorController:
         self.pi = pi or PIParams()
         self.regulator = regulator or SlipRegulatorParams()
         self._p = slip_regulator_packed(self.pi, self.regulator)
-        self.state = slip_regulator_initial_state(self.regulator, self.pi.tau_max)
+        self.reset()
 
-    def reset(self) -> None:
-        """Zero the integrators and the estimates."""
-        self.state = slip_regulator_initial_state(self.regulator, self.pi.tau_max)
-
-    def step(
-        self, v: float, omega: float, v_d: float, omega_d: float, wl: float, wr: float
-    ) -> tuple[float, float]:
-        """(tau_l, tau_r) [N m] for measured (v, omega), commands and wheel speeds [rad/s]."""
-        x = _validate.finite_array("controller inputs", [v, omega, v_d, omega_d, wl, wr])
-        tl, tr = slip_regulator_control(x[0], x[1], x[2], x[3], x[4], x[5], self.state, self._p)
-        return float(tl), float(tr)
-
-    __call__ = step
+    def initial(self) -> np.ndarray:
+        """Zero integrators, limits at the PI's tau_max, the prior optimal-slip estimate."""
+        return slip_regulator_initial_state(self.regulator, self.pi.tau_max)

@@ -26,6 +26,7 @@ the PI's integrators (indices ``PI_STATE_*``). Design procedures: docs/baselines
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import Any, ClassVar
 
 import numpy as np
 from numba import njit
@@ -302,11 +303,64 @@ def _checked(values: list[float]) -> np.ndarray:
     return _validate.finite_array("controller inputs", values)
 
 
-class TractionController:
-    """The traction-control baseline holding its state between calls."""
+class DesignedSettings:
+    """Base of the designed part of a parameter record (a scenario's ``[controller.NAME]``
+    table): the fields a design procedure chooses, checked by the rules of the full record
+    ``PARAMS``; the drivetrain figures come from the robot driven ([`params`][])."""
+
+    #: The full parameter record, with ``for_vehicle(vehicle, **settings)``.
+    PARAMS: ClassVar[Any]
+
+    def __post_init__(self) -> None:
+        values = self.to_dict()
+        checked = self.PARAMS(**values)
+        for name in values:
+            object.__setattr__(self, name, getattr(checked, name))
+
+    def params(self, vehicle: VehicleParams) -> Any:
+        """These settings on ``vehicle``'s drivetrain (``PARAMS.for_vehicle``)."""
+        return self.PARAMS.for_vehicle(vehicle, **self.to_dict())
+
+    def to_dict(self) -> dict[str, float]:
+        """All fields as a plain dict."""
+        return asdict(self)  # type: ignore[call-overload]
+
+
+class EncoderController:
+    """Base of the Python classes of the compiled controllers that read the wheel encoders:
+    a packed parameter array, a state, and the compiled step ``KERNEL(v, omega, v_d, omega_d,
+    wl, wr, state, params)``; a subclass sets ``self._p`` and says its start (`initial`)."""
 
     #: It reads the wheel encoders: ``step(v, omega, v_d, omega_d, wl, wr)``.
     measures_wheels = True
+    #: The compiled step (a numba dispatcher, kept unbound: ``staticmethod``).
+    KERNEL: ClassVar[Any]
+    _p: np.ndarray
+    state: np.ndarray
+
+    def initial(self) -> np.ndarray:
+        """The state it starts from (and returns to on `reset`)."""
+        raise NotImplementedError
+
+    def reset(self) -> None:
+        """Zero the integrators and the estimates; restore both wheel limits."""
+        self.state = self.initial()
+
+    def step(
+        self, v: float, omega: float, v_d: float, omega_d: float, wl: float, wr: float
+    ) -> tuple[float, float]:
+        """(tau_l, tau_r) [N m] for measured (v, omega), commands and wheel speeds [rad/s]."""
+        x = _checked([v, omega, v_d, omega_d, wl, wr])
+        tl, tr = self.KERNEL(x[0], x[1], x[2], x[3], x[4], x[5], self.state, self._p)
+        return float(tl), float(tr)
+
+    __call__ = step
+
+
+class TractionController(EncoderController):
+    """The traction-control baseline holding its state between calls."""
+
+    KERNEL = staticmethod(traction_velocity_control)
 
     def __init__(
         self,
@@ -318,21 +372,11 @@ class TractionController:
         self.limiter = limiter or SlipLimiterParams()
         self.vehicle = vehicle or VehicleParams()
         self._p = traction_packed(self.pi, self.limiter, self.vehicle)
-        self.state = traction_initial_state(self.pi.tau_max)
+        self.reset()
 
-    def reset(self) -> None:
-        """Zero the integrators and restore both wheel limits."""
-        self.state = traction_initial_state(self.pi.tau_max)
-
-    def step(
-        self, v: float, omega: float, v_d: float, omega_d: float, wl: float, wr: float
-    ) -> tuple[float, float]:
-        """(tau_l, tau_r) [N m] for measured (v, omega), commands and wheel speeds [rad/s]."""
-        x = _checked([v, omega, v_d, omega_d, wl, wr])
-        tl, tr = traction_velocity_control(x[0], x[1], x[2], x[3], x[4], x[5], self.state, self._p)
-        return float(tl), float(tr)
-
-    __call__ = step
+    def initial(self) -> np.ndarray:
+        """Zero integrators, both wheel limits at the PI's tau_max."""
+        return traction_initial_state(self.pi.tau_max)
 
 
 class OracleController:
