@@ -347,6 +347,10 @@ def _main(argv: Sequence[str] | None) -> int:
                 from antislip.app import robot_commands
 
                 code = getattr(robot_commands, f"cmd_{args.command}")(args)
+            elif args.command == "log":
+                from antislip.app.log_command import cmd_log
+
+                code = cmd_log(args)
             else:
                 code = _cmd_resolved(args)
         if code == EXIT_OK:

@@ -16,6 +16,7 @@ from typing import Any
 
 from antislip._version import __version__
 from antislip.app.exits import EXIT_DIVERGED, EXIT_USAGE
+from antislip.app.log_command import add_log_parser
 from antislip.app.long_runs import add_long_run_args
 from antislip.app.robot_commands import add_robot_parsers
 from antislip.app.schema import (
@@ -378,6 +379,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_suite(sub)
     add_sweep_parser(sub)
     add_robot_parsers(sub)
+    add_log_parser(sub)
     run = sub.add_parser("run", help="run a scenario file (TOML; see README, 'Scenario files')")
     run.add_argument("file", metavar="FILE", help=f"the scenario file, e.g. {RUN_EXAMPLE}")
     run.add_argument(

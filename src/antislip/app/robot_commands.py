@@ -13,6 +13,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from antislip.app.log_command import add_bag_args
 from antislip.errors import AntislipInputError
 
 IDENTIFY_OUTPUT = "out/identify"
@@ -20,11 +21,14 @@ REPLAY_OUTPUT = "out/replay"
 
 
 def _add_log_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("log", metavar="LOG.csv", help="the robot's log (docs/robot-logs.md)")
+    p.add_argument(
+        "log", metavar="LOG", help="the robot's log: CSV or a ROS bag (docs/robot-logs.md)"
+    )
     p.add_argument(
         "--torque-constant", type=float, metavar="K",
         help="torque at the wheel per ampere [N m/A], for a log of motor currents i_l, i_r",
     )  # fmt: skip
+    add_bag_args(p)
 
 
 def add_robot_parsers(sub: Any) -> None:
@@ -65,9 +69,9 @@ def add_robot_parsers(sub: Any) -> None:
 
 
 def _read(args: argparse.Namespace) -> Any:
-    from antislip.experiments.robot_log import read_log_csv
+    from antislip.app.log_command import read_log
 
-    return read_log_csv(args.log, torque_constant=args.torque_constant)
+    return read_log(args, args.log)
 
 
 def cmd_identify(args: argparse.Namespace) -> int:
