@@ -10,6 +10,7 @@ interpolation's error, half the second difference of the run's series.
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -81,12 +82,13 @@ def _msgs(store: Any, store_name: str, run: RobotLog, k: int, joints: list[str])
 def write_bag(
     tmp_path: Path, kind: str, run: RobotLog, *, joints: list[str] = JOINTS,
     odom_topic: str = "/odom", skip: range = range(0), swap: int | None = None,
-    cmd: bool = False,
+    cmd: bool = False, drop_right: int | None = None,
 ) -> Path:  # fmt: skip
     """The run as a bag of ``kind``; joint-state samples in ``skip`` are not written.
 
-    With ``cmd``, the run's commands go on ``/cmd_vel`` (``geometry_msgs/Twist``, no header:
-    timed by the bag) at every 10th sample.
+    The joint-state message of sample ``drop_right`` leaves the right wheel out. With ``cmd``,
+    the run's commands go on ``/cmd_vel`` (``geometry_msgs/Twist``, no header: timed by the
+    bag) at every 10th sample.
     """
     ros1 = kind == "ros1"
     name = Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE
@@ -107,7 +109,8 @@ def write_bag(
         c_cmd = writer.add_connection("/cmd_vel", "geometry_msgs/msg/Twist", typestore=store)
         vec = store.types["geometry_msgs/msg/Vector3"]
         for i, k in enumerate(order):
-            odom, js = _msgs(store, name.value, run, k, joints)
+            names = [j for j in joints if k != drop_right or "right" not in j]
+            odom, js = _msgs(store, name.value, run, k, names)
             ns = 10**9 + i * 5_000_000
             if k % 2 == 0:
                 writer.write(c_odom, ns, serialize(odom, "nav_msgs/msg/Odometry"))
@@ -213,6 +216,9 @@ def test_a_mapping_file_sets_the_joints_and_a_wrong_key_is_one_line(
     mapping.write_text('left_jiont = "wheel_left_joint"\n')
     err = _fails(["log", "convert", str(bag), "--mapping", str(mapping), "--out", str(out)], capsys)
     assert "unknown key 'left_jiont'" in err and "left_joint" in err
+    mapping.write_text("left_joint = 3\n")
+    err = _fails(["log", "convert", str(bag), "--mapping", str(mapping), "--out", str(out)], capsys)
+    assert "left_joint = 3: a non-empty name" in err
 
 
 def test_replay_takes_a_bag_and_its_commands(
@@ -231,3 +237,31 @@ def test_replay_takes_a_bag_and_its_commands(
     assert main([*argv, str(rep)]) == 0
     assert "/cmd_vel, held" in capsys.readouterr().out
     assert (rep / "replay.json").is_file()
+
+
+def test_a_message_without_a_wheel_leaves_its_instants_empty(tmp_path: Path, run: RobotLog) -> None:
+    log, notes = read_bag(write_bag(tmp_path, "ros1", run, drop_right=51))
+    rows = np.flatnonzero(np.isnan(log.wheel_r))
+    np.testing.assert_allclose(log.t[rows] - 1.0, run.t[[50, 52]], atol=1e-9)  # its neighbours
+    assert np.all(np.isfinite(log.wheel_l))
+    assert np.all(log.tau_r[rows] == log.tau_r[rows[0] - 1])  # the drive's last torque holds
+    assert "wheel_r: 2 of 119 instants empty (dropouts)" in notes
+    assert "tau_r: held over 2 instants without an effort" in notes
+
+
+def test_without_rosbags_a_bag_is_the_install_hint(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    bag = tmp_path / "run.bag"
+    bag.write_bytes(b"#ROSBAG V2.0\n")
+    monkeypatch.setitem(sys.modules, "rosbags.highlevel", None)  # import fails
+    err = _fails(["log", "convert", str(bag), "--out", str(tmp_path / "x.csv")], capsys)
+    assert err.endswith("pip install 'antislip[ros]'")
+
+
+def test_a_csv_log_refuses_bag_flags(tmp_path: Path, run: RobotLog) -> None:
+    path = tmp_path / "log.csv"
+    path.write_text(run.to_csv())
+    assert len(read_robot_log(path)[0]) == len(run)
+    with pytest.raises(AntislipInputError, match="applies to bags, not CSV"):
+        read_robot_log(path, BagMapping(dt=0.01))
