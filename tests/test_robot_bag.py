@@ -33,6 +33,8 @@ from antislip.model.params import VehicleParams  # noqa: E402
 from antislip.model.surfaces import DRY  # noqa: E402
 
 KINDS = ("ros1", "sqlite3", "mcap")
+#: The bag's clock: Unix time [ns] of the run's start (a float of seconds would lose 0.2 us).
+EPOCH = 1_766_000_000 * 10**9
 JOINTS = ["caster_joint", "wheel_left_joint", "wheel_right_joint"]
 
 
@@ -44,7 +46,7 @@ def run() -> RobotLog:
 
 def _msgs(store: Any, store_name: str, run: RobotLog, k: int, joints: list[str]) -> tuple[Any, Any]:
     T = store.types
-    ns = round(float(run.t[k]) * 1e9) + 1_000_000_000
+    ns = round(float(run.t[k]) * 1e9) + EPOCH
 
     def header() -> Any:
         stamp = T["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9)
@@ -111,7 +113,7 @@ def write_bag(
         for i, k in enumerate(order):
             names = [j for j in joints if k != drop_right or "right" not in j]
             odom, js = _msgs(store, name.value, run, k, names)
-            ns = 10**9 + i * 5_000_000
+            ns = EPOCH + i * 5_000_000
             if k % 2 == 0:
                 writer.write(c_odom, ns, serialize(odom, "nav_msgs/msg/Odometry"))
             elif k not in skip:
@@ -133,7 +135,7 @@ def test_a_bag_gives_back_the_run_within_the_interpolation_error(
     log, notes = read_bag(write_bag(tmp_path, kind, run))
     even = np.arange(2, len(run) - 1, 2)  # odometry instants inside the joint states' span
     assert len(log) == even.size
-    np.testing.assert_allclose(log.t - 1.0, run.t[even], atol=1e-9)
+    np.testing.assert_allclose(log.t, run.t[even] - run.t[2], atol=1e-9)  # t = 0: the first
     np.testing.assert_array_equal(log.v, run.v[even])
     np.testing.assert_array_equal(log.omega, run.omega[even])
     for got, true in ((log.wheel_l, run.wheel_l), (log.wheel_r, run.wheel_r),
@@ -143,6 +145,7 @@ def test_a_bag_gives_back_the_run_within_the_interpolation_error(
         bound = 0.5 * np.abs(true[even - 1] - 2.0 * true[even] + true[even + 1])
         assert np.all(np.abs(got - true[even]) <= bound + 1e-9)
     assert "joints: left 'wheel_left_joint', right 'wheel_right_joint' of /joint_states" in notes
+    assert "t = 0 s at the stamp 1766000000.010000000 s" in notes
 
 
 def test_convert_writes_the_csv_log_and_a_gap_is_left_empty(
@@ -154,7 +157,7 @@ def test_convert_writes_the_csv_log_and_a_gap_is_left_empty(
     text = capsys.readouterr().out
     assert "fall in gaps" in text
     log = read_log_csv(out)
-    inside = (log.t > 1.0 + run.t[101]) & (log.t < 1.0 + run.t[139])
+    inside = (log.t > run.t[101] - run.t[2]) & (log.t < run.t[139] - run.t[2])
     assert inside.sum() == 19
     assert np.all(np.isnan(log.wheel_l[inside])) and np.all(np.isnan(log.wheel_r[inside]))
     assert np.all(np.isfinite(log.v))
@@ -242,7 +245,7 @@ def test_replay_takes_a_bag_and_its_commands(
 def test_a_message_without_a_wheel_leaves_its_instants_empty(tmp_path: Path, run: RobotLog) -> None:
     log, notes = read_bag(write_bag(tmp_path, "ros1", run, drop_right=51))
     rows = np.flatnonzero(np.isnan(log.wheel_r))
-    np.testing.assert_allclose(log.t[rows] - 1.0, run.t[[50, 52]], atol=1e-9)  # its neighbours
+    np.testing.assert_allclose(log.t[rows], run.t[[50, 52]] - run.t[2], atol=1e-9)  # its neighbours
     assert np.all(np.isfinite(log.wheel_l))
     assert np.all(log.tau_r[rows] == log.tau_r[rows[0] - 1])  # the drive's last torque holds
     assert "wheel_r: 2 of 119 instants empty (dropouts)" in notes

@@ -139,20 +139,24 @@ def read_robot_log(
 
 @dataclass
 class _Series:
-    """One topic's messages: stamps [s] and the readings per message (NaN: not given)."""
+    """One topic's messages: stamps [ns] and the readings per message (NaN: not given)."""
 
     topic: str
-    t: list[float]
+    t: list[int]
     values: dict[str, list[float]]
     names: list[str]
     bag_time: bool = False
 
 
-def _stamp(msg: Any, bag_ns: int) -> tuple[float, bool]:
+def _stamp(msg: Any, bag_ns: int) -> tuple[int, bool]:
     head = getattr(msg, "header", None)
     if head is not None and (head.stamp.sec or head.stamp.nanosec):
-        return head.stamp.sec + 1e-9 * head.stamp.nanosec, False
-    return 1e-9 * bag_ns, True
+        return int(head.stamp.sec) * 10**9 + int(head.stamp.nanosec), False
+    return int(bag_ns), True
+
+
+def _seconds(ns: int) -> str:
+    return f"{ns // 10**9}.{ns % 10**9:09d}"
 
 
 def _pick(values: Any, k: int) -> float:
@@ -211,12 +215,12 @@ def _read_topics(path: Path, mapping: BagMapping, name: str) -> dict[str, _Serie
     except Exception as exc:  # rosbags' own errors: a corrupt or unknown file
         raise AntislipInputError(f"{name}: not a readable ROS bag ({exc})") from None
     for s in out.values():
-        d = np.diff(np.array(s.t))
-        if np.any(d <= 0.0):
-            k = int(np.flatnonzero(d <= 0.0)[0]) + 1
+        d = np.diff(np.array(s.t, dtype=np.int64))
+        if np.any(d <= 0):
+            k = int(np.flatnonzero(d <= 0)[0]) + 1
             raise AntislipInputError(
-                f"{name}: topic {s.topic}, message {k + 1}: stamp {s.t[k]:.9g} s after"
-                f" {s.t[k - 1]:.9g} s; stamps must increase strictly"
+                f"{name}: topic {s.topic}, message {k + 1}: stamp {_seconds(s.t[k])} s after"
+                f" {_seconds(s.t[k - 1])} s; stamps must increase strictly"
             )
     return out
 
@@ -322,18 +326,31 @@ def read_bag(
     if left == right:
         raise AntislipInputError(f"{name}: the left and right wheel are one joint, {left!r}")
     notes = [f"joints: left {left!r}, right {right!r} of {js.topic}"]
-    t_odom, t_js = np.array(odom.t), np.array(js.t)
-    start, stop = max(t_odom[0], t_js[0]), min(t_odom[-1], t_js[-1])
+    ns_odom, ns_js = np.array(odom.t, dtype=np.int64), np.array(js.t, dtype=np.int64)
+    start, stop = max(ns_odom[0], ns_js[0]), min(ns_odom[-1], ns_js[-1])
+    inside = ns_odom[(ns_odom >= start) & (ns_odom <= stop)]
+    if stop <= start or (mapping.dt is None and inside.size < 2):
+        raise AntislipInputError(f"{name}: {odom.topic} and {js.topic} do not overlap in time")
+    origin = int(inside[0]) if mapping.dt is None else int(start)
+
+    def rel(ns: np.ndarray) -> np.ndarray:  # seconds after the log's first instant
+        return (ns - origin).astype(np.float64) * 1e-9
+
+    t_odom, t_js = rel(ns_odom), rel(ns_js)
     if mapping.dt is None:
-        grid = t_odom[(t_odom >= start) & (t_odom <= stop)]
+        grid = rel(inside)
         notes.append(f"instants: the {odom.topic} stamps within {js.topic}'s span")
     else:
-        grid = start + mapping.dt * np.arange(int(math.floor((stop - start) / mapping.dt)) + 1)
+        span = float(rel(np.array([stop]))[0])
+        grid = mapping.dt * np.arange(int(math.floor(span / mapping.dt)) + 1)
         notes.append(
             f"instants: every {mapping.dt:g} s over the span of {odom.topic} and {js.topic}"
         )
+    notes.append(f"t = 0 s at the stamp {_seconds(origin)} s")
     if grid.size < 2:
-        raise AntislipInputError(f"{name}: {odom.topic} and {js.topic} do not overlap in time")
+        raise AntislipInputError(
+            f"{name}: {odom.topic} and {js.topic} overlap for under 2 instants"
+        )
     cols: dict[str, Any] = {}
     for key, src, t, y in (
         ("v", odom, t_odom, odom.values["v"]), ("omega", odom, t_odom, odom.values["omega"]),
@@ -369,7 +386,7 @@ def read_bag(
         notes.append(f"efforts taken as currents: torque = {torque_constant:g} N m/A x effort")
     cmd = series.get(mapping.cmd_topic) if mapping.cmd_topic else None
     if cmd is not None:
-        t_cmd = np.array(cmd.t)
+        t_cmd = rel(np.array(cmd.t, dtype=np.int64))
         for key in ("v_d", "omega_d"):
             cols[key] = np.nan_to_num(_hold(grid, t_cmd, np.array(cmd.values[key])), nan=0.0)
         notes.append(f"commands: {cmd.topic}, held between messages (0 before the first)")
