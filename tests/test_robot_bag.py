@@ -268,3 +268,14 @@ def test_a_csv_log_refuses_bag_flags(tmp_path: Path, run: RobotLog) -> None:
     assert len(read_robot_log(path)[0]) == len(run)
     with pytest.raises(AntislipInputError, match="applies to bags, not CSV"):
         read_robot_log(path, BagMapping(dt=0.01))
+
+
+def test_a_topic_over_the_message_limit_is_one_line(
+    tmp_path: Path, run: RobotLog, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from antislip.experiments import robot_bag
+
+    bag = write_bag(tmp_path, "sqlite3", run)
+    monkeypatch.setattr(robot_bag, "MAX_MESSAGES", 100)
+    with pytest.raises(AntislipInputError, match="topic /odom has over 100 messages"):
+        read_bag(bag)

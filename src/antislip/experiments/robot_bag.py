@@ -45,6 +45,8 @@ JOINT_STATE = "sensor_msgs/msg/JointState"
 TWISTS = ("geometry_msgs/msg/Twist", "geometry_msgs/msg/TwistStamped")
 #: Largest mapping file [bytes].
 MAX_MAPPING_BYTES = 64 * 1024
+#: Most messages read from one topic (a day at 100 Hz; each costs some 100 bytes here).
+MAX_MESSAGES = 10_000_000
 
 
 @dataclass(frozen=True)
@@ -197,6 +199,11 @@ def _read_topics(path: Path, mapping: BagMapping, name: str) -> dict[str, _Serie
             for conn, bag_ns, raw in reader.messages(connections=conns):
                 msg = reader.deserialize(raw, conn.msgtype)
                 s = out.setdefault(conn.topic, _Series(conn.topic, [], {}, []))
+                if len(s.t) >= MAX_MESSAGES:
+                    raise AntislipInputError(
+                        f"{name}: topic {conn.topic} has over {MAX_MESSAGES} messages; cut the"
+                        " bag into drives of its own"
+                    )
                 t, from_bag = _stamp(msg, bag_ns)
                 s.t.append(t)
                 s.bag_time |= from_bag
