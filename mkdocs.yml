@@ -81,6 +81,7 @@ nav:
       - Loops: api/loops.md
       - Config: api/config.md
       - Experiments: api/experiments.md
+      - Writers: api/writers.md
       - App: api/app.md
       - Environments: api/envs.md
       - Compatibility paths: api/compat.md

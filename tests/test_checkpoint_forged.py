@@ -24,12 +24,12 @@ from antislip.experiments.longrun import (
     CHECKPOINT,
     RUN_DIR,
     LongRunOptions,
-    learn_streaming,
     simulation1_source,
 )
-from antislip.experiments.longrun_checkpoint import read_checkpoint, write_checkpoint
+from antislip.experiments.longrun_checkpoint import read_checkpoint
 from antislip.loops.faults import Faults
 from antislip.model.plant import PlantConfig
+from antislip.writers.run_folder import learn_in_folder, write_checkpoint
 
 STEPS, CHUNK, EVERY = 4600, 400, 3600
 OPTS = LongRunOptions(checkpoint_every=EVERY, chunk=CHUNK)
@@ -162,7 +162,7 @@ MUTATIONS: dict[str, Mutation] = {
 def checkpoint(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A real checkpoint at step EVERY of a run of STEPS steps (its folder)."""
     folder = tmp_path_factory.mktemp("ckpt")
-    learn_streaming(
+    learn_in_folder(
         DHPController(seed=5), PLANT, STEPS, simulation1_source(PLANT.T), folder,
         faults=FAULTS, options=OPTS,
     )  # fmt: skip
@@ -181,7 +181,7 @@ def _forge(src: Path, dst: Path, mutate: Mutation) -> None:
 
 
 def _resume(folder: Path, ctrl: DHPController | None = None) -> Any:
-    return learn_streaming(
+    return learn_in_folder(
         ctrl or DHPController(seed=5), PLANT, STEPS, simulation1_source(PLANT.T), folder,
         faults=FAULTS, options=dataclasses.replace(OPTS, resume=True),
     )  # fmt: skip
@@ -211,7 +211,7 @@ def test_full_log_cannot_be_added_by_a_resume(checkpoint: Path, tmp_path: Path) 
     _forge(checkpoint, tmp_path, lambda a, m: None)  # a run started without the full log
     opts = dataclasses.replace(OPTS, resume=True, full_log=True)
     with pytest.raises(AntislipInputError, match="started without --full-log"):
-        learn_streaming(
+        learn_in_folder(
             DHPController(seed=5), PLANT, STEPS, simulation1_source(PLANT.T), tmp_path,
             faults=FAULTS, options=opts,
         )  # fmt: skip

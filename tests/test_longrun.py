@@ -20,23 +20,23 @@ from antislip.experiments.learning import (
     run_learning,
     simulation1_commands,
     weights_settled_step,
-    write_learning_files,
 )
 from antislip.experiments.longrun import (
     RUN_DIR,
     LongRunOptions,
     StreamedRun,
     full_log_parts,
-    learn_streaming,
     read_full_log,
     simulation1_source,
     stepped_source,
 )
-from antislip.experiments.longrun_checkpoint import read_checkpoint, write_checkpoint
+from antislip.experiments.longrun_checkpoint import read_checkpoint
 from antislip.io import read_npz
 from antislip.loops.faults import Faults
 from antislip.loops.stream import ErrorSums, SettleTracker, Thinned, last_bad_window
 from antislip.model.plant import PlantConfig, stepped_torques
+from antislip.writers.run_files import write_learning_files
+from antislip.writers.run_folder import learn_in_folder, write_checkpoint
 
 T = 0.01
 
@@ -143,10 +143,10 @@ def test_stepped_source_in_chunks_equals_the_whole_profile() -> None:
 
 # -- a streamed run is the run held in memory ------------------------------------------------
 def _streamed(*args: Any, **kwargs: Any) -> StreamedRun:
-    """learn_streaming(ctrl, plant, steps, commands, folder, stage, ...), its record written
+    """learn_in_folder(ctrl, plant, steps, commands, folder, stage, ...), its record written
     into ``stage`` as ``antislip learn`` writes it (the record's one writer, the full log)."""
     *head, stage = args
-    res = learn_streaming(*head, **kwargs)
+    res = learn_in_folder(*head, **kwargs)
     Path(stage).mkdir(parents=True, exist_ok=True)
     write_learning_files(res.run, stage)
     for part in full_log_parts(head[4]):
@@ -235,7 +235,7 @@ def test_checkpoint_round_trips_and_refuses_an_edited_file(tmp_path: Path) -> No
 
 def test_resume_without_a_checkpoint_is_one_clear_error(tmp_path: Path) -> None:
     with pytest.raises(AntislipInputError, match="no checkpoint to resume from"):
-        learn_streaming(
+        learn_in_folder(
             DHPController(), PlantConfig(), 100, simulation1_source(T), tmp_path,
             options=LongRunOptions(resume=True),
         )  # fmt: skip
@@ -262,7 +262,7 @@ def test_a_run_resumed_from_its_last_checkpoint_ends_as_it_did(tmp_path: Path) -
     # the same run resumed with another thinning: its kept rows would mean something else
     other = dataclasses.replace(resumed, max_points=60)
     with pytest.raises(AntislipInputError, match="the checkpoint was written for"):
-        learn_streaming(DHPController(seed=5), plant, 1000, simulation1_source(T), tmp_path,
+        learn_in_folder(DHPController(seed=5), plant, 1000, simulation1_source(T), tmp_path,
                         faults=FAULTS, options=other)  # fmt: skip
     # a checkpoint with a good checksum but the state of another controller: one line
     arrays["controller_state"] = arrays["controller_state"][:-1]
@@ -270,5 +270,5 @@ def test_a_run_resumed_from_its_last_checkpoint_ends_as_it_did(tmp_path: Path) -
         ckpt, arrays, {k: v for k, v in meta.items() if k not in ("format", "version")}
     )
     with pytest.raises(AntislipInputError, match="not a checkpoint of this run"):
-        learn_streaming(DHPController(seed=5), plant, 1000, simulation1_source(T),
+        learn_in_folder(DHPController(seed=5), plant, 1000, simulation1_source(T),
                         tmp_path, faults=FAULTS, options=resumed)  # fmt: skip

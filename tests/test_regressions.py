@@ -133,7 +133,8 @@ def test_a_reused_folder_keeps_nothing_from_the_run_before(
     assert not (out / "path.png").exists() and not (out / "v.png").exists()
     rep = tmp_path / "rep"
     rep.mkdir()
-    from antislip.experiments.reproduce import ReproduceConfig, reproduce
+    from antislip.experiments.reproduce import ReproduceConfig
+    from antislip.writers.reproduction import reproduce
 
     # a rerun removes what the run before wrote (its manifest says so), never the user's files
     reproduce(rep, ReproduceConfig(sim1_steps=200, variants=("traction",)), progress=lambda _: None)

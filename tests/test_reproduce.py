@@ -15,6 +15,7 @@ from antislip.control.dhp_controller import DHPController
 from antislip.experiments import reproduce as rep
 from antislip.io import read_npz
 from antislip.model.params import VehicleParams
+from antislip.writers import reproduction as rfiles
 
 PAPER_ROAD2 = [(0.6, 1.0), (0.6, 0.6), (1.0, 1.0), (0.6, 0.6), (1.0, 1.0)]
 PAPER_ROAD3 = [(1.0, 0.6), (1.0, 1.0), (0.6, 0.6), (1.0, 1.0), (0.6, 0.6)]
@@ -23,7 +24,7 @@ PAPER_ROAD3 = [(1.0, 0.6), (1.0, 1.0), (0.6, 0.6), (1.0, 1.0), (0.6, 0.6)]
 @pytest.fixture(scope="module")
 def bounded(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, Any]]:
     out = tmp_path_factory.mktemp("report")
-    metrics = rep.reproduce(out, rep.ReproduceConfig(sim1_steps=1500), progress=lambda _: None)
+    metrics = rfiles.reproduce(out, rep.ReproduceConfig(sim1_steps=1500), progress=lambda _: None)
     return out, metrics
 
 
@@ -31,7 +32,7 @@ def test_report_files_are_complete(bounded: tuple[Path, dict[str, Any]]) -> None
     out, metrics = bounded
     names = {p.name for p in out.iterdir()}
     assert {"metrics.json", "REPORT.md", "sim1", "sim1_tracking.png", "sim1_weights.png"} <= names
-    assert rep.MANIFEST in names
+    assert rfiles.MANIFEST in names
     assert not (out / ".incomplete").exists()
     for variant in rep.PAPER_VARIANTS:
         for fig in (
@@ -115,9 +116,9 @@ def test_an_interrupted_run_leaves_nothing_that_looks_complete(
     def boom(*args: object, **kwargs: object) -> None:
         raise RuntimeError("disk full")
 
-    monkeypatch.setattr(rep, "_figures", boom)
+    monkeypatch.setattr(rfiles, "write_figures", boom)  # the disk fills up writing figures
     with pytest.raises(RuntimeError):
-        rep.reproduce(
+        rfiles.reproduce(
             tmp_path,
             rep.ReproduceConfig(sim1_steps=200, variants=("paper",)),
             progress=lambda _: None,
@@ -156,8 +157,8 @@ def test_unknown_variant_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[s
 
 def test_reproduction_is_deterministic(tmp_path: Path) -> None:
     cfg = rep.ReproduceConfig(sim1_steps=500, variants=("traction",))
-    a = rep.reproduce(tmp_path / "a", cfg, progress=lambda _: None)
-    b = rep.reproduce(tmp_path / "b", cfg, progress=lambda _: None)
+    a = rfiles.reproduce(tmp_path / "a", cfg, progress=lambda _: None)
+    b = rfiles.reproduce(tmp_path / "b", cfg, progress=lambda _: None)
     assert a == b
     ra = read_npz(tmp_path / "a" / "sim1" / "run.npz")
     rb = read_npz(tmp_path / "b" / "sim1" / "run.npz")
@@ -342,14 +343,14 @@ FUZZY_ONLY = rep.ReproduceConfig(variants=("paper",), controllers=("fuzzy",))
 
 def test_a_rerun_removes_only_files_the_last_run_recorded(tmp_path: Path) -> None:
     quiet = lambda _: None  # noqa: E731
-    rep.reproduce(tmp_path, rep.ReproduceConfig(sim1_steps=200, variants=("paper",)), quiet)
+    rfiles.reproduce(tmp_path, rep.ReproduceConfig(sim1_steps=200, variants=("paper",)), quiet)
     assert (tmp_path / "sim1" / "run.npz").exists()
     assert (tmp_path / "fig7_trajectories_dhp_paper.png").exists()
     (tmp_path / "sim1" / "my_notes.txt").write_text("mine")
     (tmp_path / "fig_mine.png").write_bytes(b"mine")
     (tmp_path / "pi_mine.png").write_bytes(b"mine")
     (tmp_path / "mine").mkdir()
-    rep.reproduce(tmp_path, FUZZY_ONLY, quiet)
+    rfiles.reproduce(tmp_path, FUZZY_ONLY, quiet)
     # The user's files and folders survive, whatever their names look like.
     assert (tmp_path / "sim1" / "my_notes.txt").read_text() == "mine"
     assert (tmp_path / "fig_mine.png").read_bytes() == b"mine"
@@ -359,8 +360,8 @@ def test_a_rerun_removes_only_files_the_last_run_recorded(tmp_path: Path) -> Non
     assert sorted(p.name for p in (tmp_path / "sim1").iterdir()) == ["my_notes.txt"]
     for gone in ("sim1_tracking.png", "fig7_trajectories_dhp_paper.png", "pi_v_road2_pi_paper.png"):
         assert not (tmp_path / gone).exists(), gone
-    manifest = json.loads((tmp_path / rep.MANIFEST).read_text())
-    users = ("my_notes.txt", "fig_mine.png", "pi_mine.png", rep.MANIFEST)
+    manifest = json.loads((tmp_path / rfiles.MANIFEST).read_text())
+    users = ("my_notes.txt", "fig_mine.png", "pi_mine.png", rfiles.MANIFEST)
     assert set(manifest["files"]) == {
         str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*")
         if p.is_file() and p.name not in users
@@ -369,9 +370,9 @@ def test_a_rerun_removes_only_files_the_last_run_recorded(tmp_path: Path) -> Non
     # sim1/ was made by the first run; it stays, recorded, while the user's file is in it.
     assert manifest["folders"] == ["sim1"]
     (tmp_path / "sim1" / "my_notes.txt").unlink()
-    rep.reproduce(tmp_path, FUZZY_ONLY, quiet)
+    rfiles.reproduce(tmp_path, FUZZY_ONLY, quiet)
     assert not (tmp_path / "sim1").exists()
-    assert json.loads((tmp_path / rep.MANIFEST).read_text())["folders"] == []
+    assert json.loads((tmp_path / rfiles.MANIFEST).read_text())["folders"] == []
 
 
 def test_a_hostile_manifest_removes_nothing_outside_the_folder(tmp_path: Path) -> None:
@@ -388,10 +389,10 @@ def test_a_hostile_manifest_removes_nothing_outside_the_folder(tmp_path: Path) -
         "./../outside/victim.txt", "evil.png", "", ".", "..", "link", "a\\..\\..\\x", 7, None,
         "../outside", "/", "//" + str(victim),
     ]  # fmt: skip
-    (out / rep.MANIFEST).write_text(
-        json.dumps({"format": rep.MANIFEST_FORMAT, "files": names, "folders": names})
+    (out / rfiles.MANIFEST).write_text(
+        json.dumps({"format": rfiles.MANIFEST_FORMAT, "files": names, "folders": names})
     )
-    rep.reproduce(out, FUZZY_ONLY, lambda _: None)
+    rfiles.reproduce(out, FUZZY_ONLY, lambda _: None)
     assert victim.read_text() == "keep"
     assert (out / "link").is_symlink() and (out / "evil.png").is_symlink()
     assert sorted(p.name for p in outside.iterdir()) == ["victim.txt"]
@@ -403,25 +404,27 @@ def test_a_hostile_manifest_removes_nothing_outside_the_folder(tmp_path: Path) -
 )
 def test_manifest_entries_outside_the_folder_are_refused(tmp_path: Path, rel: object) -> None:
     (tmp_path / "link").symlink_to(tmp_path.parent, target_is_directory=True)
-    assert rep._inside(tmp_path, rel) is None
+    assert rfiles._inside(tmp_path, rel) is None
 
 
 def test_a_manifest_that_is_not_ours_removes_nothing(tmp_path: Path) -> None:
     keep = tmp_path / "fig6_trajectories_fuzzy_traction.png"
     keep.write_bytes(b"mine")
     for text in ('{"files": ["fig6_trajectories_fuzzy_traction.png"]}', "[" * 5000, "\xff"):
-        (tmp_path / rep.MANIFEST).write_text(text, errors="surrogateescape")
+        (tmp_path / rfiles.MANIFEST).write_text(text, errors="surrogateescape")
         said: list[str] = []
-        rep.reproduce(tmp_path, FUZZY_ONLY, said.append)
+        rfiles.reproduce(tmp_path, FUZZY_ONLY, said.append)
         assert keep.read_bytes() == b"mine"
         # The run's own manifest replaces the foreign one; put the foreign one back next time.
-        assert json.loads((tmp_path / rep.MANIFEST).read_text())["format"] == rep.MANIFEST_FORMAT
+        assert (
+            json.loads((tmp_path / rfiles.MANIFEST).read_text())["format"] == rfiles.MANIFEST_FORMAT
+        )
 
 
 def test_a_file_in_the_way_of_a_result_folder_is_one_error(tmp_path: Path) -> None:
     (tmp_path / "sim1").write_text("a file where the run puts a folder")
     with pytest.raises(rep.AntislipInputError, match="'sim1' is in the way"):
-        rep.reproduce(tmp_path, rep.ReproduceConfig(sim1_steps=200, variants=("paper",)), print)
+        rfiles.reproduce(tmp_path, rep.ReproduceConfig(sim1_steps=200, variants=("paper",)), print)
     assert (tmp_path / "sim1").read_text().startswith("a file")
     assert not (tmp_path / "metrics.json").exists()
 
@@ -431,17 +434,17 @@ def test_weights_are_recorded_by_name_and_content_not_folder(
 ) -> None:
     quiet = lambda _: None  # noqa: E731
     cfg = rep.ReproduceConfig(sim1_steps=300, variants=("paper",), controllers=("dhp",))
-    rep.reproduce(tmp_path / "learn", cfg, quiet)
+    rfiles.reproduce(tmp_path / "learn", cfg, quiet)
     weights = tmp_path / "learn" / "sim1" / "weights.npz"
     (tmp_path / "a").mkdir()
     monkeypatch.chdir(tmp_path)
     rel = rep.ReproduceConfig(
         variants=("paper",), controllers=("dhp",), weights="learn/sim1/weights.npz"
     )
-    rep.reproduce(tmp_path / "r1", rel, quiet)
+    rfiles.reproduce(tmp_path / "r1", rel, quiet)
     monkeypatch.chdir(tmp_path / "a")
     absolute = rep.ReproduceConfig(variants=("paper",), controllers=("dhp",), weights=str(weights))
-    rep.reproduce(tmp_path / "r2", absolute, quiet)
+    rfiles.reproduce(tmp_path / "r2", absolute, quiet)
     for name in ("metrics.json", "REPORT.md"):
         one, two = (tmp_path / "r1" / name).read_bytes(), (tmp_path / "r2" / name).read_bytes()
         assert one == two, name
@@ -461,10 +464,10 @@ def test_a_linked_result_folder_is_refused_and_nothing_lands_outside(tmp_path: P
     (out / "sim1").symlink_to(elsewhere, target_is_directory=True)
     (out / ".incomplete").write_text("a file with the old staging folder's name")
     with pytest.raises(rep.AntislipInputError, match="'sim1' is in the way"):
-        rep.reproduce(out, rep.ReproduceConfig(sim1_steps=200, variants=("paper",)), print)
+        rfiles.reproduce(out, rep.ReproduceConfig(sim1_steps=200, variants=("paper",)), print)
     assert list(elsewhere.iterdir()) == []
     assert sorted(p.name for p in out.iterdir()) == [".incomplete", "sim1"]
     # Without the link the run goes through, and the user's file keeps its name.
     (out / "sim1").unlink()
-    rep.reproduce(out, FUZZY_ONLY, lambda _: None)
+    rfiles.reproduce(out, FUZZY_ONLY, lambda _: None)
     assert (out / ".incomplete").read_text().startswith("a file")

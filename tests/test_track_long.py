@@ -24,14 +24,15 @@ import pytest
 from antislip.app import cli
 from antislip.control.spec import pi_controller
 from antislip.errors import AntislipInputError
-from antislip.experiments.driver import CHUNK, CheckpointFiles, read_resume
+from antislip.experiments.driver import CHUNK, read_resume
 from antislip.experiments.longrun import CHECKPOINT, RUN_DIR
-from antislip.experiments.longrun_checkpoint import read_checkpoint, write_checkpoint
+from antislip.experiments.longrun_checkpoint import read_checkpoint
 from antislip.experiments.tracking import TRACK_CHUNK, TrackChunks, TrackingConfig, track
 from antislip.io import read_npz, write_npz
 from antislip.loops.faults import Faults
 from antislip.loops.log import LOG_COLUMNS
 from antislip.model.plant import PlantConfig
+from antislip.writers.run_folder import CheckpointFiles, write_checkpoint
 
 ANTISLIP = Path(sys.executable).with_name("antislip")
 #: Three chunks and a bit of the PI controller (fast: no pretraining), checkpoint at each.

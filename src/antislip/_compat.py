@@ -84,8 +84,9 @@ FLAT_MODULES: dict[str, tuple[str, dict[str, str], str]] = {
             "antislip.experiments.learning": (
                 "LearningRun N_WEIGHTS SETTLE_FROM SETTLE_TOL SETTLE_WINDOW SUCCESS_RMS "
                 "learning_metrics run_learning simulation1 simulation1_commands "
-                "weights_settled_step write_learning_files"
+                "weights_settled_step"
             ),
+            "antislip.writers.run_files": "write_learning_files",
             "antislip.loops.kernel": "N_DIAG",
             "antislip.loops.step": "STATUS_OK S_WA S_WV VC_DHP",
         },

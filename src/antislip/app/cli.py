@@ -127,7 +127,7 @@ def _cmd_resolved(args: argparse.Namespace) -> int:
                 f"{args.resume}: the run to resume is a {scn.kind} run; resume it with "
                 f"'antislip {scn.kind} --resume'"
             )
-    return run_scenario(scn, command=args.command, learn_options=opts)
+    return run_scenario(scn, quiet=quiet, command=args.command, learn_options=opts)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:

@@ -6,7 +6,10 @@ Both run through the one chunk driver ([`antislip.experiments.driver`][]): learn
 [`antislip.experiments.tracking.track`][]. This module ties them to a resolved scenario and
 its result folder: what a resume reads back (the scenario and the files it refers to, kept
 in the run's private folder ``.antislip-run``), how a resume checks that it continues the
-same run, and the line the command reports.
+same run, a progress bar on a terminal, and the line the command reports. The files are
+written by [`antislip.writers`][] (the run's checkpoints by its
+[`run_folder`][antislip.writers.run_folder] observers, the record by its
+[`run_files`][antislip.writers.run_files] writer).
 """
 
 from __future__ import annotations
@@ -44,6 +47,9 @@ def add_long_run_args(lrn: argparse.ArgumentParser, full_log: bool = True) -> No
         metavar="N",
         help="write a checkpoint every N steps, rounded up to whole chunks (of 65536 steps "
         "for learn, 8192 for track; default 4194304; 0: only at Ctrl-C)",
+    )
+    lrn.add_argument(
+        "--quiet", action="store_true", help="no progress bar (it shows on a terminal only)"
     )
     if not full_log:
         return
@@ -104,24 +110,31 @@ def _identity(scn: Scenario, stage: Path) -> tuple[str, dict[str, bytes]]:
     return h.hexdigest(), files
 
 
+def progress_observer(label: str, quiet: bool) -> Any:
+    """The chunk driver's progress bar of a long run: on a terminal (stderr), unless
+    ``quiet``; a log or a pipe gets nothing."""
+    from antislip.experiments.driver import Progress
+    from antislip.experiments.progress import ProgressBar
+
+    return Progress(ProgressBar(label, enabled=False if quiet else None, unit="steps"))
+
+
 def run_learn(
     scn: Scenario,
     stage: Path,
     out: Path,
     controller: Any,
     options: LongRunOptions | None = None,
+    quiet: bool = False,
 ) -> StreamedRun:
     """Run a learn scenario streamed into ``stage`` (result folder ``out``).
 
-    ``controller`` is the DHP controller the scenario starts from (its state advances).
+    ``controller`` is the DHP controller the scenario starts from (its state advances);
+    a progress bar shows on a terminal unless ``quiet``.
     """
     from antislip.app.inputs import read_command_csv
-    from antislip.experiments.longrun import (
-        LongRunOptions,
-        learn_streaming,
-        simulation1_source,
-        stepped_source,
-    )
+    from antislip.experiments.longrun import LongRunOptions, simulation1_source, stepped_source
+    from antislip.writers.run_folder import learn_in_folder
 
     lrn = scn.learn or LearnSpec()
     cfg = scn.plant_config()
@@ -143,10 +156,10 @@ def run_learn(
         "k0": 0,
         "decimation": lrn.decimation,
     }
-    return learn_streaming(
+    return learn_in_folder(
         controller, cfg, lrn.steps, source, out, faults=scn.faults,
         decimation=lrn.decimation, options=opts, settings=settings,
-        identity=identity, inputs=files,
+        identity=identity, inputs=files, observers=[progress_observer("learn", quiet)],
     )  # fmt: skip
 
 
@@ -155,8 +168,8 @@ def write_learn(res: StreamedRun, controller: Any, stage: Path, out: Path) -> Le
     streamed so far, weights.npz and, of a finished run, the figures. Exit codes: 0 done,
     3 diverged, 130 interrupted (Ctrl-C; a checkpoint is kept for ``--resume``)."""
     from antislip.app.exits import EXIT_DIVERGED, EXIT_INTERRUPTED
-    from antislip.experiments.learning import write_learning_files
     from antislip.experiments.longrun import full_log_parts
+    from antislip.writers.run_files import write_figures, write_learning_files
 
     write_learning_files(res.run, stage)
     for part in full_log_parts(out):  # linked: a long run's full log is large
@@ -170,11 +183,9 @@ def write_learn(res: StreamedRun, controller: Any, stage: Path, out: Path) -> Le
         )
     if res.ending != "ok":  # figures only of a run that finished
         return LearnOutcome(EXIT_DIVERGED, f"{m['status']}; wrote what was logged to {out}")
-    from antislip.experiments import plotting
-    from antislip.io import save_figure
+    from antislip.experiments.plotting import learning_figures
 
-    save_figure(plotting.plot_learning_tracking(res.run), stage / "tracking.png")
-    save_figure(plotting.plot_learning_weights(res.run), stage / "weights.png")
+    write_figures(learning_figures(res.run), stage)
 
     def num(x: float | None, unit: str) -> str:
         return "n/a (run shorter than 3000 steps)" if x is None else f"{x:.4g} {unit}"
@@ -195,14 +206,16 @@ def _link_or_copy(src: Path, dst: Path) -> None:
 
 
 def track_long(
-    scn: Scenario, stage: Path, out: Path, options: LongRunOptions | None
+    scn: Scenario, stage: Path, out: Path, options: LongRunOptions | None, quiet: bool = False
 ) -> dict[str, Any]:
     """The keyword arguments of [`track`][antislip.experiments.tracking.track] that make a
     tracking run of ``scn`` a long run into ``out``: chunks, checkpoints in
-    ``out/.antislip-run``, the first Ctrl-C, ``resume`` from the checkpoint there."""
-    from antislip.experiments.driver import CheckpointFiles, checkpoint_grid, read_resume
+    ``out/.antislip-run``, the first Ctrl-C, ``resume`` from the checkpoint there, a
+    progress bar on a terminal unless ``quiet``."""
+    from antislip.experiments.driver import checkpoint_grid, read_resume
     from antislip.experiments.longrun import CHECKPOINT, RUN_DIR, LongRunOptions
     from antislip.experiments.tracking import TRACK_CHUNK, TrackChunks
+    from antislip.writers.run_folder import CheckpointFiles, fresh_run_dir
 
     opts = options or LongRunOptions()
     identity, files = _identity(scn, stage.resolve())
@@ -217,14 +230,18 @@ def track_long(
 
             return read_resume(work / CHECKPOINT, restore, run.layout, identity)[0]
     else:
-        shutil.rmtree(work, ignore_errors=True)
-    observers = [CheckpointFiles(work / CHECKPOINT, every, identity, files)]
+        fresh_run_dir(out)
+    observers = [
+        CheckpointFiles(work / CHECKPOINT, every, identity, files),
+        progress_observer("track", quiet),
+    ]
     return {"chunk": TRACK_CHUNK, "observers": observers, "resume": resume, "graceful": True}
 
 
 __all__ = [
     "LearnOutcome",
     "add_long_run_args",
+    "progress_observer",
     "resume_scenario",
     "run_learn",
     "track_long",

@@ -9,7 +9,6 @@ The output folder always gets the resolved ``scenario.toml``, so any result can 
 from __future__ import annotations
 
 import dataclasses
-import io
 import os
 import sys
 from collections.abc import Callable
@@ -169,12 +168,12 @@ def _run_simulate(job: tuple[Any, Any, np.ndarray], scn: Scenario, cx: _Context)
 def _write_simulate(run: Any, job: tuple[Any, Any, np.ndarray], cx: _Context) -> _Outcome:
     """The open-loop record's files: run.npz and, of a run that did not blow up, path.png."""
     from antislip.experiments import plotting
-    from antislip.io import save_figure, write_npz
+    from antislip.writers.run_files import write_figures, write_open_loop_files
 
     s, cfg, u = job
     stage, out = cx.stage, cx.out
     n = u.shape[0]
-    write_npz(stage / "run.npz", run.arrays())
+    write_open_loop_files(run, stage)
     finite = all(np.all(np.isfinite(a)) for a in run.arrays().values())
     if run.status != "ok" or not finite:
         what = run.status_text if run.status != "ok" else "diverged"
@@ -185,7 +184,7 @@ def _write_simulate(run: Any, job: tuple[Any, Any, np.ndarray], cx: _Context) ->
         title=f"open loop on {cfg.road.name}, {cfg.variant} variant, {s.duration:g} s",
         b=cfg.params.b,
     )
-    save_figure(fig, stage / "path.png")
+    write_figures({"path.png": fig}, stage)
     return _Outcome(
         0,
         f"simulated {n} steps ({s.duration:g} s) on {cfg.road.name} [{cfg.variant}]: "
@@ -201,7 +200,7 @@ def _build_learn(scn: Scenario, cx: _Context) -> DHPController:
 def _run_learn(ctrl: DHPController, scn: Scenario, cx: _Context) -> Any:
     from antislip.app.long_runs import run_learn
 
-    return run_learn(scn, cx.stage, cx.out, ctrl, cx.options)
+    return run_learn(scn, cx.stage, cx.out, ctrl, cx.options, cx.quiet)
 
 
 def _write_learn(res: Any, ctrl: DHPController, cx: _Context) -> _Outcome:
@@ -227,32 +226,20 @@ def _run_track(job: tuple[Any, Any, str], scn: Scenario, cx: _Context) -> Any:
     from antislip.experiments.tracking import track
 
     spec, cfg, _ = job
-    return track(spec, cfg, **track_long(scn, cx.stage, cx.out, cx.options))
+    return track(spec, cfg, **track_long(scn, cx.stage, cx.out, cx.options, cx.quiet))
 
 
 def _write_track(res: Any, job: tuple[Any, Any, str], cx: _Context) -> _Outcome:
     """The tracking record's files: run.npz, metrics.json and, of a finished run, figures."""
-    from antislip.experiments import plotting
-    from antislip.experiments.metrics import segment_metrics, tracking_summary
-    from antislip.io import save_figure, write_json, write_npz
+    from antislip.experiments.metrics import tracking_summary
+    from antislip.experiments.plotting import tracking_figures
+    from antislip.writers.run_files import write_figures, write_tracking_files
 
     _, cfg, name = job
     stage, out = cx.stage, cx.out
-    arrays = res.arrays()
-    arrays["final_state"] = res.final_state
-    write_npz(stage / "run.npz", arrays)
-    summary = tracking_summary(res)
     stopped = res.metrics.get("interrupted_at")
     status = res.status_text if stopped is None else f"interrupted at step {stopped}"
-    write_json(
-        stage / "metrics.json",
-        {
-            "status": status,
-            "summary": summary,
-            "segments": segment_metrics(res),
-            "config": res.config,
-        },
-    )
+    write_tracking_files(res, stage, status)
     if stopped is not None:
         return _Outcome(
             EXIT_INTERRUPTED,
@@ -263,14 +250,8 @@ def _write_track(res: Any, job: tuple[Any, Any, str], cx: _Context) -> _Outcome:
             EXIT_DIVERGED, f"the tracking run {res.status_text}; wrote what was logged to {out}"
         )
     title = f"{name} velocity control on {cfg.plant.road.name}, {cfg.plant.variant} variant"
-    save_figure(
-        plotting.plot_path(res, cfg.plant.road, title=title, b=cfg.plant.params.b),
-        stage / "path.png",
-    )
-    for q in ("v", "omega"):
-        save_figure(
-            plotting.plot_velocity_segments(res, q, title=f"{q}(t), {title}"), stage / f"{q}.png"
-        )
+    write_figures(tracking_figures(res, cfg.plant.road, title, cfg.plant.params.b), stage)
+    summary = tracking_summary(res)
     return _Outcome(
         0,
         f"tracked the path with {name} on {cfg.plant.road.name} [{cfg.plant.variant}]: "
@@ -280,7 +261,7 @@ def _write_track(res: Any, job: tuple[Any, Any, str], cx: _Context) -> _Outcome:
 
 
 def _run_reproduce(job: None, scn: Scenario, cx: _Context) -> Any:
-    from antislip.experiments.reproduce import reproduce
+    from antislip.writers.reproduction import reproduce
 
     return reproduce(cx.out, reproduce_config(scn))
 
@@ -294,7 +275,7 @@ def _write_reproduce(metrics: Any, job: None, cx: _Context) -> _Outcome:
 
 def _run_montecarlo(job: None, scn: Scenario, cx: _Context) -> Any:
     from antislip.experiments.chunks import STORE_NAME
-    from antislip.experiments.montecarlo import run_study
+    from antislip.experiments.montecarlo import run_montecarlo
 
     mc = scn.montecarlo or MonteCarloSpec()
     options: dict[str, Any] = {"seed": scn.seed}
@@ -310,18 +291,22 @@ def _run_montecarlo(job: None, scn: Scenario, cx: _Context) -> Any:
         )
         if mc.weights is not None:
             options["dhp_start"] = DHPController.load(mc.weights)
-    report = io.StringIO()  # its table names the folder it wrote: the stage, moved to out
     # Finished chunks go straight to OUT/chunks (not the stage): a killed study goes on.
-    run_study(
-        mc.study, mc.runs, cx.stage, quiet=cx.quiet, threads=cx.threads, stream=report,
-        dask=cx.dask, store=cx.out / STORE_NAME, **options,
+    return run_montecarlo(
+        mc.study, mc.runs, quiet=cx.quiet, threads=cx.threads, dask=cx.dask,
+        store=cx.out / STORE_NAME, **options,
     )  # fmt: skip
-    return report.getvalue()
 
 
-def _write_montecarlo(report: str, job: None, cx: _Context) -> _Outcome:
-    text = report.replace(str(cx.stage), one_line(str(cx.out))).rstrip("\n")
-    return _Outcome(0, text, multiline=True)
+def _write_montecarlo(result: Any, job: None, cx: _Context) -> _Outcome:
+    """The study's files (runs.csv, summary.json, figures) and its table."""
+    from antislip.experiments.montecarlo import study_report
+    from antislip.experiments.study_summary import summarize
+    from antislip.writers.study_files import write_montecarlo_files
+
+    summary = summarize(result)
+    write_montecarlo_files(result, cx.stage, summary)
+    return _Outcome(0, study_report(result, summary, one_line(str(cx.out))), multiline=True)
 
 
 def _nothing(scn: Scenario, cx: _Context) -> None:
@@ -414,7 +399,7 @@ def run_scenario(
         outcome = _Outcome(EXIT_DIVERGED, f"{exc}; nothing written")
     else:
         if how.long and outcome.code != EXIT_INTERRUPTED:
-            from antislip.experiments.longrun import discard_run_dir
+            from antislip.writers.run_folder import discard_run_dir
 
             discard_run_dir(scenario.output)  # its results are in place: no resume needed
     if outcome.code == 0 and outcome.multiline:  # its own lines kept, each one escaped

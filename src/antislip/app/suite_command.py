@@ -40,9 +40,9 @@ from antislip.experiments.suite_design import (
     stored_designs,
     suite_entries,
 )
-from antislip.experiments.suite_report import write_suite
 from antislip.experiments.tracking import TrackingConfig
 from antislip.loops.faults import NO_FAULTS
+from antislip.writers.study_files import write_suite_files
 
 _INF = math.inf
 _STRAIGHT = {"l2": 0.0, "turn": 0.0}
@@ -370,7 +370,7 @@ def suite_command(
             )
         io.write_json(rf.stage / "designs.json", designs.to_dict())
         by_name = {sc.name: sc for sc in suite}
-        write_suite(
+        write_suite_files(
             result,
             rf.stage,
             command=command,

@@ -188,8 +188,9 @@ def sweep_command(
     from antislip import _validate
     from antislip.experiments.distributed import make_runner
     from antislip.experiments.progress import ProgressBar
-    from antislip.experiments.sweep_report import summarize_sweep, summary_line, write_sweep_files
+    from antislip.experiments.sweep_report import summarize_sweep, summary_line
     from antislip.io import ResultFolder
+    from antislip.writers.study_files import write_sweep_files
 
     if threads is not None and dask is None:
         _validate.thread_count("threads", threads)

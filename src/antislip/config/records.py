@@ -289,7 +289,7 @@ def _range(key_path: str, value: object) -> tuple[float, float]:
 
 @dataclass(frozen=True)
 class MonteCarloSpec:
-    """A Monte Carlo study ([`run_study`][antislip.experiments.montecarlo.run_study]).
+    """A Monte Carlo study ([`run_montecarlo`][antislip.experiments.montecarlo.run_montecarlo]).
 
     Its ``seed`` is the scenario's top-level one.
 

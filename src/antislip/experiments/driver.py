@@ -6,7 +6,9 @@ keeps ([`ChunkRun.run_chunk`][]), and how to say and restore where it is
 ([`ChunkRun.snapshot`][], for a checkpoint). [`drive`][] runs it chunk by chunk on a
 fixed grid of absolute steps (multiples of the chunk: a run's result does not depend on
 when it was checkpointed, interrupted or resumed) and calls its observers at each boundary,
-in the manner of Stable-Baselines3's callbacks: checkpoints, streamed logs, progress.
+in the manner of Stable-Baselines3's callbacks: checkpoints, streamed logs, progress. The
+observers that write files (checkpoints, the full log) are
+[`antislip.writers.run_folder`][]'s: nothing here writes.
 
 Between two chunks the interpreter runs, so SIGTERM ([`antislip.app.cli`][] raises there)
 is honoured within one chunk (a fraction of a second: `CHUNK` steps); the first
@@ -17,7 +19,6 @@ once).
 from __future__ import annotations
 
 import contextlib
-import shutil
 import signal
 import threading
 from collections.abc import Callable, Iterator, Sequence
@@ -28,8 +29,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from antislip.errors import AntislipInputError
-from antislip.experiments.longrun_checkpoint import read_checkpoint, write_checkpoint
-from antislip.io import write_bytes, write_npz
+from antislip.experiments.longrun_checkpoint import read_checkpoint
 from antislip.loops.faults import Faults
 from antislip.loops.step import STATUS_OK
 from antislip.model.plant import PlantConfig
@@ -148,41 +148,6 @@ def drive(
     return out
 
 
-class CheckpointFiles(Observer):
-    """Writes the run's checkpoint ``path`` every ``every`` steps and at a Ctrl-C (atomic),
-    with the files a resume reads back (``inputs``, once; the run's ``pending_files``, if it
-    has any, before the checkpoint that lists them); removes the run's private folder (the
-    checkpoint's) if the run ends in an error before any checkpoint was written."""
-
-    def __init__(
-        self, path: Path, every: int, identity: str, inputs: dict[str, bytes] | None,
-        extra: dict[str, Any] | None = None,
-    ) -> None:  # fmt: skip
-        self.path, self.work, self.every, self.identity = path, path.parent, every, identity
-        self.inputs, self.extra = inputs or {}, extra or {}
-
-    def write(self, run: ChunkRun, k: int) -> None:
-        if self.inputs and not self.path.exists():  # what a resume reads back, first
-            for name, data in self.inputs.items():
-                write_bytes(self.work / name, data)
-        pending = getattr(run, "pending_files", None)
-        for name, arrays in (pending(k) if pending else {}).items():
-            write_npz(self.work / name, arrays)
-        snap, meta = run.snapshot(k)
-        write_checkpoint(self.path, snap, {**meta, **self.extra, "identity": self.identity})
-
-    def on_chunk(self, run: ChunkRun, k0: int, k: int) -> None:
-        if self.every and k % self.every == 0 and k < run.steps:
-            self.write(run, k)
-
-    def on_interrupt(self, run: ChunkRun, k: int) -> None:
-        self.write(run, k)
-
-    def on_abort(self, run: ChunkRun, k: int) -> None:
-        if not self.path.exists():  # nothing to resume from: leave no trace
-            shutil.rmtree(self.work, ignore_errors=True)
-
-
 def read_resume(
     ckpt: Path, restore: Callable[[dict[str, np.ndarray], dict[str, Any]], int],
     layout: dict[str, Any], identity: str,
@@ -210,13 +175,29 @@ def read_resume(
 
 
 class Progress(Observer):
-    """Calls ``report(k, steps)`` after each chunk (a progress bar, a log line)."""
+    """Calls ``report(k, steps)`` after each chunk (a progress bar, a log line), and the
+    report's ``close()`` (if it has one) when the run ends or stops.
+
+    A [`ProgressBar`][antislip.experiments.progress.ProgressBar] is such a report: it
+    draws on a terminal only, so a log or a pipe gets nothing.
+    """
 
     def __init__(self, report: Any) -> None:
         self.report = report
 
     def on_chunk(self, run: ChunkRun, k0: int, k: int) -> None:
         self.report(k, run.steps)
+
+    def _close(self) -> None:
+        close = getattr(self.report, "close", None)
+        if close is not None:
+            close()
+
+    def on_end(self, run: ChunkRun, ending: str, k: int) -> None:
+        self._close()
+
+    def on_abort(self, run: ChunkRun, k: int) -> None:
+        self._close()
 
 
 def checkpoint_grid(every: int, chunk: int) -> int:
@@ -288,7 +269,6 @@ __all__ = [
     "CHUNK",
     "ChunkRun",
     "Ending",
-    "CheckpointFiles",
     "Observer",
     "Progress",
     "Streams",

@@ -8,8 +8,6 @@ included. [`run_learning`][] returns a [`RunResult`][antislip.result.RunResult].
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -19,7 +17,6 @@ from antislip.control.dhp_controller import DHPController, DHPSettings, guard_me
 from antislip.control.networks import N_WEIGHTS
 from antislip.control.spec import dhp_controller_spec
 from antislip.errors import AntislipInputError
-from antislip.io import write_json, write_npz
 from antislip.loops.faults import NO_FAULTS, Faults
 from antislip.loops.kernel import EARLY_STEPS, SETTLE_TOL, SETTLE_WINDOW
 from antislip.loops.log import WHEEL_SERIES, log_series
@@ -65,17 +62,6 @@ def simulation1_commands(n: int, T: float = 0.01, k0: int = 0) -> np.ndarray:
     """
     t = (np.arange(n) + k0) * T
     return np.stack([2.0 * np.sin(np.pi * t / 600.0), 1.5 * np.cos(np.pi * t / 1200.0)], axis=1)
-
-
-def write_learning_files(run: RunResult, folder: str | os.PathLike[str]) -> dict[str, Path]:
-    """Write a learning run as ``antislip learn`` does: run.npz and metrics.json (atomic)."""
-    out = Path(folder)
-    arrays = {k: run.series[k] for k in LEARNING_SERIES}
-    arrays.update({k: run.extras[k] for k in LEARNING_EXTRAS})
-    return {
-        "run": write_npz(out / "run.npz", arrays),
-        "metrics": write_json(out / "metrics.json", {**run.metrics, "config": run.settings}),
-    }
 
 
 def weights_settled_step(

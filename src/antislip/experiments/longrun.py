@@ -20,8 +20,10 @@ Chunk boundaries lie on a fixed grid of absolute steps (multiples of the chunk),
 files do not depend on when it was checkpointed, interrupted or resumed. Every
 ``checkpoint_every`` steps (rounded up to whole chunks) the run's state is written to
 ``.antislip-run/checkpoint.npz`` in the output folder (atomic, checksummed,
-[`antislip.experiments.longrun_checkpoint`][]); a run killed with SIGKILL goes on from there
-with ``resume`` and ends with the files of an uninterrupted run. The first Ctrl-C (SIGINT)
+[`antislip.experiments.longrun_checkpoint`][]; written by the observers of
+[`antislip.writers.run_folder`][], as the full log is: nothing here writes a file); a run
+killed with SIGKILL goes on from there with ``resume`` and ends with the files of an
+uninterrupted run. The first Ctrl-C (SIGINT)
 ends a run after the chunk in progress: what was done is written, its status is
 "interrupted at step k", a checkpoint is kept for a resume (a second Ctrl-C stops at once).
 """
@@ -29,8 +31,7 @@ ends a run after the chunk in progress: what was done is written, its status is
 from __future__ import annotations
 
 import os
-import shutil
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -43,16 +44,7 @@ from antislip.control.networks import N_WEIGHTS
 from antislip.control.spec import dhp_controller_spec
 from antislip.control.weights_file import STATE_BOUND, check_state
 from antislip.errors import AntislipInputError
-from antislip.experiments.driver import (
-    CHUNK,
-    CheckpointFiles,
-    ChunkRun,
-    Observer,
-    Streams,
-    checkpoint_grid,
-    drive,
-    read_resume,
-)
+from antislip.experiments.driver import CHUNK, Observer, Streams, drive
 from antislip.experiments.learning import (
     LEARNING_SERIES,
     SETTLE_FROM,
@@ -65,7 +57,7 @@ from antislip.experiments.longrun_checkpoint import (
     check_plant_state,
     meta_int,
 )
-from antislip.io import read_npz, write_npz
+from antislip.io import read_npz
 from antislip.loops.faults import NO_FAULTS, Faults
 from antislip.loops.kernel import EARLY_STEPS
 from antislip.loops.log import LOG_COLUMNS
@@ -290,15 +282,9 @@ class LearnChunks:
         return k
 
 
-class FullLogFiles(Observer):
-    """Streams each chunk's full-rate log of a learning run to ``full_log.NNNNNN.npz``."""
-
-    def __init__(self, work: Path) -> None:
-        self.work = work
-
-    def on_chunk(self, run: ChunkRun, k0: int, k: int) -> None:
-        assert isinstance(run, LearnChunks)
-        write_npz(self.work / f"{FULL_LOG}.{k0 // run.chunk:06d}.npz", run.last)
+#: What a streamed run starts from: given the run, restore it (for a resume) and name the
+#: step it starts at and the observers of its chunks (checkpoints, the full log, progress).
+Setup = Callable[[LearnChunks], tuple[int, Sequence[Observer]]]
 
 
 def learn_streaming(
@@ -306,20 +292,19 @@ def learn_streaming(
     plant: PlantConfig,
     steps: int,
     commands: CommandSource,
-    folder: str | os.PathLike[str],
     *,
     faults: Faults = NO_FAULTS,
     decimation: int = 10,
     options: LongRunOptions | None = None,
     settings: dict[str, Any] | None = None,
-    identity: str = "",
-    inputs: dict[str, bytes] | None = None,
+    setup: Setup | None = None,
 ) -> StreamedRun:
     """Run ``steps`` learning steps of ``ctrl`` in chunks; the learning record, thinned.
 
-    The record's files are written by its one writer
-    ([`antislip.experiments.learning.write_learning_files`][], from ``antislip learn``);
-    what this function writes is the run's private folder: checkpoints and the full log.
+    Nothing is written here: the record's files are written by its one writer
+    ([`antislip.writers.run_files.write_learning_files`][], from ``antislip learn``), and
+    a run into an output folder (checkpoints, the full log, resume) is
+    [`antislip.writers.run_folder.learn_in_folder`][], which gives ``setup``.
 
     Parameters
     ----------
@@ -329,50 +314,21 @@ def learn_streaming(
         As for [`run_learning`][antislip.experiments.learning.run_learning].
     commands : CommandSource
         The velocity commands, asked for chunk by chunk.
-    folder : path
-        The output folder: its ``.antislip-run`` keeps the checkpoint and the streamed log.
     options : LongRunOptions
-        Checkpoints, full log, resume.
+        The chunk and the thinning (``checkpoint_every``, ``full_log`` and ``resume`` are
+        for ``setup``).
     settings : dict
         The run's settings, written under "config" in metrics.json.
-    identity : str
-        What the run is (the resolved scenario's text): a resume refuses a checkpoint of
-        another run.
-    inputs : dict of str to bytes
-        Files a resume needs (the scenario and the files it refers to), kept in the run's
-        private folder until the run ends.
+    setup : callable
+        Given the run before its first chunk: restore it where a checkpoint left it (or not)
+        and return ``(step to start at, observers)``; by default step 0, no observer.
     """
     opts = options or LongRunOptions()
     steps = _validate.integer("steps", steps, 1, _validate.MAX_RUN_STEPS)
     dec = _validate.integer("decimation", decimation, 1, _validate.MAX_RUN_STEPS)
     check_stream_budget(steps)
-    work = Path(folder) / RUN_DIR
     run = LearnChunks(ctrl, plant, steps, commands, faults, dec, opts)
-    k = 0
-    full_log = opts.full_log
-    if opts.resume:
-
-        def restore(arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> int:
-            saved = meta.get("full_log")
-            if not isinstance(saved, bool):
-                raise ValueError(f"full_log = {saved!r} is not a bool")
-            if opts.full_log and not saved:
-                raise AntislipInputError(
-                    f"{folder}: the run was started without --full-log; a resume cannot add "
-                    "it (its first chunks were not logged)"
-                )
-            return run.restore(arrays, meta)
-
-        k, meta = read_resume(work / CHECKPOINT, restore, run.layout, identity)
-        full_log = meta["full_log"]  # as the run was started
-    else:
-        shutil.rmtree(work, ignore_errors=True)
-    every = checkpoint_grid(opts.checkpoint_every, run.chunk)
-    observers: list[Observer] = [
-        CheckpointFiles(work / CHECKPOINT, every, identity, inputs, {"full_log": full_log})
-    ]
-    if full_log:
-        observers.insert(0, FullLogFiles(work))
+    k, observers = setup(run) if setup is not None else (0, ())
     end = drive(run, k, observers)
     metrics = metrics_from_sums(
         run.sums, run.settle.settled_step(), end.text, ctrl.seed, end.steps_done
@@ -399,11 +355,6 @@ def full_log_parts(folder: str | os.PathLike[str]) -> list[Path]:
     return sorted((Path(folder) / RUN_DIR).glob(f"{FULL_LOG}.*.npz"))
 
 
-def discard_run_dir(folder: str | os.PathLike[str]) -> None:
-    """Remove the private folder of a run that ended (call once its results are in place)."""
-    shutil.rmtree(Path(folder) / RUN_DIR, ignore_errors=True)
-
-
 def read_full_log(folder: str | os.PathLike[str]) -> dict[str, np.ndarray]:
     """The full-rate series of a run written with ``full_log``, joined (every step).
 
@@ -420,10 +371,11 @@ def read_full_log(folder: str | os.PathLike[str]) -> dict[str, np.ndarray]:
 __all__ = [
     "CHUNK",
     "MAX_POINTS",
+    "LearnChunks",
     "LongRunOptions",
+    "Setup",
     "StreamedRun",
     "check_stream_budget",
-    "discard_run_dir",
     "full_log_parts",
     "learn_streaming",
     "read_full_log",

@@ -3,7 +3,8 @@
 A checkpoint is what a run needs to go on from step k as if it had never stopped (the
 controller and plant state, the random streams, the metric accumulators, the decimated
 series so far; [`antislip.experiments.longrun`][] decides what). It is written like every
-result file, atomically ([`antislip.io.write_npz`][]: a temporary file, fsync, rename), so a
+result file, atomically ([`antislip.writers.run_folder.write_checkpoint`][] through
+[`antislip.io.write_npz`][]: a temporary file, fsync, rename), so a
 SIGKILL leaves either the previous checkpoint or the new one, never half of one; and it
 carries a SHA-256 over its arrays and its JSON text, so a file that was truncated, edited or
 belongs to another format is refused in one line instead of resuming from garbage.
@@ -25,13 +26,12 @@ import json
 import math
 import os
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from antislip.errors import AntislipInputError
-from antislip.io import read_npz, write_npz
+from antislip.io import read_npz
 from antislip.loops.stream import ERROR_FIELDS, ErrorSums
 from antislip.model.integrate import OMEGA_BOUND, V_BOUND, state_diverged, state_size
 from antislip.model.plant import PlantConfig
@@ -54,12 +54,14 @@ def _digest(arrays: Mapping[str, np.ndarray], meta: str) -> str:
     return h.hexdigest()
 
 
-def write_checkpoint(
-    path: str | os.PathLike[str], arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any]
-) -> Path:
-    """Write ``arrays`` and the JSON-able ``meta`` as a checkpoint at ``path`` (atomic).
+def checkpoint_members(
+    arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any]
+) -> dict[str, np.ndarray]:
+    """The members of a checkpoint file of ``arrays`` and the JSON-able ``meta``: the
+    arrays, the meta with the format tag and version, and their checksum
+    ([`antislip.writers.run_folder.write_checkpoint`][] writes them).
 
-    ``arrays`` must be numeric (float, int, bool); ``meta`` gets the format tag and version.
+    ``arrays`` must be numeric (float, int, bool).
     """
     clean = {k: np.asarray(v) for k, v in arrays.items()}
     for k, v in clean.items():
@@ -71,13 +73,14 @@ def write_checkpoint(
     members: dict[str, np.ndarray] = dict(clean)
     members["checkpoint_meta"] = np.array(text)
     members["checkpoint_checksum"] = np.array(_digest(clean, text))
-    return write_npz(path, members)
+    return members
 
 
 def read_checkpoint(
     path: str | os.PathLike[str],
 ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-    """The (arrays, meta) of a checkpoint written by [`write_checkpoint`][].
+    """The (arrays, meta) of a checkpoint that
+    [`write_checkpoint`][antislip.writers.run_folder.write_checkpoint] wrote.
 
     Raises
     ------
@@ -236,7 +239,7 @@ __all__ = [
     "CheckpointFields",
     "check_error_sums",
     "check_plant_state",
+    "checkpoint_members",
     "meta_int",
     "read_checkpoint",
-    "write_checkpoint",
 ]

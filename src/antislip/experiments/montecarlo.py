@@ -11,20 +11,20 @@
   the largest deviation from the reference path and the RMS velocity errors.
 
 Road i is drawn from child i of ``SeedSequence(seed)``, so a road does not depend on how
-many others are drawn. ``antislip montecarlo`` ([`run_study`][]) writes ``runs.csv`` (one
-typed record a run), ``summary.json``, one figure a metric, and prints a summary table.
+many others are drawn. ``antislip montecarlo`` ([`run_montecarlo`][]) writes ``runs.csv`` (one
+typed record a run), ``summary.json``, one figure a metric
+([`antislip.writers.study_files`][]), and prints a summary table ([`study_report`][]).
 """
 
 from __future__ import annotations
 
 import functools
 import math
-import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
 import numpy as np
 
@@ -42,7 +42,6 @@ from antislip.experiments.tracking import (
     controller_by_name,
     dhp_controller_spec,
 )
-from antislip.io import check_writable_dir, write_json, write_text
 from antislip.loops.step import STATUS_OK
 from antislip.model.plant import PlantConfig
 from antislip.model.roads import FIVE_BAND_EDGES, five_band_field, road
@@ -403,50 +402,47 @@ def _sim2_chunk(payload: tuple[Any, ...], threads: int | None) -> np.ndarray:
 # --- the command ----------------------------------------------------------------------------
 
 
-def run_study(
+def run_montecarlo(
     study: str,
     runs: int,
-    out: str | Path,
     *,
     quiet: bool = False,
-    stream: IO[str] | None = None,
     dask: str | None = None,
     store: str | Path | None = None,
     **options: Any,
 ) -> StudyResult:
-    """Run a study, write runs.csv, summary.json and the figures into ``out``; print the table.
+    """Run a study with a progress bar on a terminal (unless ``quiet``); its record.
 
     ``dask`` (``ADDRESS`` or ``local:N``) runs the chunks on Dask
     ([`antislip.experiments.distributed`][]); ``store`` keeps each finished chunk there,
-    so the same study run again after a kill goes on from them.
+    so the same study run again after a kill goes on from them. Its files (runs.csv,
+    summary.json, the figures) are written by
+    [`write_montecarlo_files`][antislip.writers.study_files.write_montecarlo_files].
     """
     from antislip.experiments.distributed import make_runner
 
     if study not in STUDIES:
         raise AntislipInputError(f"unknown study {study!r}; allowed: {', '.join(STUDIES)}")
     runs = _validate.positive_int("runs", runs)
-    folder = check_writable_dir(out)
     bar = ProgressBar(f"montecarlo {study}", enabled=False if quiet else None)
     try:
         with make_runner(dask, options.get("threads")) as runner:
             go = simulation1_study if study == "sim1" else simulation2_study
-            result = go(runs, progress=bar, runner=runner, store=store, **options)
+            return go(runs, progress=bar, runner=runner, store=store, **options)
     finally:
         bar.close()
-    summary = summarize(result)
-    write_text(folder / "runs.csv", result.to_csv())
-    write_json(
-        folder / "summary.json",
-        # no wall time: the same study gives the same file (the time is printed below)
-        {"config": result.config, "summary": summary},
+
+
+def study_report(result: StudyResult, summary: dict[str, Any], folder: str | Path) -> str:
+    """What ``antislip montecarlo`` prints: the summary table, the runs, time and folder."""
+    return (
+        f"{summary_table(result, summary)}\n"
+        f"{len(result.records)} runs in {result.seconds:.1f} s; wrote {folder}"
     )
-    figures(result, folder)
-    print(summary_table(result, summary), file=stream or sys.stdout)
-    print(f"{len(result.records)} runs in {result.seconds:.1f} s; wrote {folder}", file=stream)
-    return result
 
 
 __all__ = [
     "ProgressBar", "Sim1Record", "Sim2Record", "StudyResult", "figures", "random_road",
-    "run_study", "simulation1_study", "simulation2_study", "summarize", "summary_table",
+    "run_montecarlo", "simulation1_study", "simulation2_study", "study_report", "summarize",
+    "summary_table",
 ]  # fmt: skip

@@ -430,3 +430,19 @@ def plot_distribution(
     ax.set_title(title or quantity)
     ax.grid(True, alpha=0.3)
     return fig
+
+
+def learning_figures(run: Any) -> dict[str, Figure]:
+    """A learning run's figures, by file name: the tracking of the commands and the weights."""
+    return {
+        "tracking.png": plot_learning_tracking(run),
+        "weights.png": plot_learning_weights(run),
+    }
+
+
+def tracking_figures(run: Any, road: Any, title: str, b: float) -> dict[str, Figure]:
+    """A tracking run's figures, by file name: the path, then v(t) and omega(t) by segment."""
+    figs = {"path.png": plot_path(run, road, title=title, b=b)}
+    for q in ("v", "omega"):
+        figs[f"{q}.png"] = plot_velocity_segments(run, q, title=f"{q}(t), {title}")
+    return figs

@@ -11,10 +11,12 @@ class ProgressBar:
     """A one-line progress bar on stderr, updated in place; silent unless a terminal."""
 
     def __init__(
-        self, label: str, *, stream: IO[str] | None = None, enabled: bool | None = None
-    ) -> None:
+        self, label: str, *, stream: IO[str] | None = None, enabled: bool | None = None,
+        unit: str = "runs",
+    ) -> None:  # fmt: skip
         self.stream = stream or sys.stderr
         self.label = label
+        self.unit = unit
         self.enabled = self.stream.isatty() if enabled is None else enabled
         self.t0 = time.perf_counter()
         self._shown = False
@@ -28,7 +30,7 @@ class ProgressBar:
         dt = time.perf_counter() - self.t0
         eta = dt / frac - dt if frac > 0 else 0.0
         self.stream.write(
-            f"\r{self.label} [{bar:<{width}}] {100 * frac:5.1f}% {done}/{total} runs"
+            f"\r{self.label} [{bar:<{width}}] {100 * frac:5.1f}% {done}/{total} {self.unit}"
             f" {dt:6.1f} s, ~{eta:.0f} s left "
         )
         self.stream.flush()

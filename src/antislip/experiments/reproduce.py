@@ -1,39 +1,28 @@
 """The paper reproduction: Simulations 1-3 of Section 4 with embedded defaults, and REPORT.md.
 
-``antislip reproduce --out DIR`` (and ``make reproduce``) calls [`reproduce`][]. Every
-verdict in the report is computed from the metrics by `verdicts`;
-nothing is written by hand. Files are built in a fresh staging folder and moved into DIR
-only when all of them exist, metrics.json and REPORT.md last, so an interrupted run never
-looks complete.
-
-A rerun into the same folder removes what the previous run wrote and this one does not
-write again, and nothing else: every run records the files it wrote in ``manifest.json``
-(`MANIFEST`), and only files named there are ever removed. A folder or file the user
-made in DIR is never touched, and a manifest that names a path outside DIR (``..``, an
-absolute path, a path through a symbolic link) has that entry ignored.
+[`run_reproduction`][] runs it and returns its record ([`Reproduction`][]: the metrics,
+Simulation 1's run and controller, Simulation 2's runs); every verdict in the report is
+computed from the metrics by `verdicts`, nothing is written by hand. Its files (figures,
+metrics.json, REPORT.md, the manifest) are written by
+[`antislip.writers.reproduction`][], whose ``reproduce(out)`` is what
+``antislip reproduce --out DIR`` (and ``make reproduce``) calls.
 """
 
 from __future__ import annotations
 
 import hashlib
-import json
 import os
-import shutil
-import stat
-import sys
-import tempfile
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from antislip import _validate
 from antislip.control.dhp_controller import DHPController, DHPSettings
 from antislip.control.path import PathParams
 from antislip.errors import AntislipInputError
 from antislip.experiments import plotting
-from antislip.experiments.learning import simulation1, write_learning_files
+from antislip.experiments.learning import simulation1
 from antislip.experiments.metrics import (
     max_pairwise_distances,
     segment_metrics,
@@ -54,7 +43,6 @@ from antislip.experiments.tracking import (
     dhp_controller_spec,
     track,
 )
-from antislip.io import check_writable_dir, save_figure, write_json, write_text
 from antislip.model.params import VehicleParams
 from antislip.model.plant import PlantConfig
 from antislip.model.roads import road
@@ -64,18 +52,10 @@ from antislip.result import RunResult
 ROADS = ("road1", "road2", "road3")
 
 PAPER_MAX_DISTANCE = {"fuzzy": 1.08, "dhp": 0.23}
-#: The list of files a reproduction wrote into its folder (paths relative to it).
-MANIFEST = "manifest.json"
-MANIFEST_FORMAT = "antislip-reproduce-manifest"
-#: A manifest larger than this [bytes] is not one of ours and is ignored.
-MANIFEST_MAX_BYTES = 1 << 20
-#: Written last: their presence means the folder holds one complete run.
-COMPLETION_FILES = ("metrics.json", "REPORT.md")
 
 __all__ = [
     "CONTROLLERS",
     "DIE_OUT_STEPS",
-    "MANIFEST",
     "OMEGA_RESIDUAL_RATIO",
     "PAPER_VARIANTS",
     "RATIO_CLAIM",
@@ -83,9 +63,11 @@ __all__ = [
     "SETTLE_CLAIM_STEPS",
     "VARIANTS",
     "ReproduceConfig",
+    "Reproduction",
     "collect_metrics",
     "render_report",
-    "reproduce",
+    "reproduction_figures",
+    "run_reproduction",
     "run_simulation2",
     "verdicts",
 ]
@@ -231,155 +213,50 @@ def collect_metrics(
 # --- figures -------------------------------------------------------------------------------
 
 
-def _figures(sim1: RunResult | None, sim2: dict[str, Any], folder: Path) -> None:
+def reproduction_figures(sim1: RunResult | None, sim2: dict[str, Any]) -> dict[str, Any]:
+    """The reproduction's figures by file name (Figs. 6-10 and Simulation 1's), in the order
+    they are written ([`antislip.writers.reproduction`][] saves them)."""
+    figs: dict[str, Any] = {}
     if sim1 is not None:
-        save_figure(plotting.plot_learning_tracking(sim1), folder / "sim1_tracking.png")
-        save_figure(plotting.plot_learning_weights(sim1), folder / "sim1_weights.png")
+        figs["sim1_tracking.png"] = plotting.plot_learning_tracking(sim1)
+        figs["sim1_weights.png"] = plotting.plot_learning_weights(sim1)
     fig_no = {"fuzzy": "fig6", "dhp": "fig7", "pi": "pi"}
     fields = {rd: road(rd) for rd in ROADS}
     for variant, by_ctrl in sim2.items():
         for name, runs in by_ctrl.items():
             path = PathParams(**runs["road1"].settings["path"])
-            fig = plotting.plot_trajectories(
+            figs[f"{fig_no[name]}_trajectories_{name}_{variant}.png"] = plotting.plot_trajectories(
                 runs, title=f"{name} velocity control, {variant} variant", fields=fields
             )
-            save_figure(fig, folder / f"{fig_no[name]}_trajectories_{name}_{variant}.png")
-            fig = plotting.plot_road_deviation(
+            figs[f"deviation_from_road1_{name}_{variant}.png"] = plotting.plot_road_deviation(
                 runs, fields, path, title=f"{name} velocity control, {variant} variant"
             )
-            save_figure(fig, folder / f"deviation_from_road1_{name}_{variant}.png")
-        for quantity, figs in (
+        for quantity, names in (
             ("omega", {"fuzzy": "fig8", "dhp": "fig9", "pi": "pi"}),
             ("v", {"dhp": "fig10", "fuzzy": "fuzzy", "pi": "pi"}),
         ):
             for name, runs in by_ctrl.items():
-                fig = plotting.plot_velocity_segments(
-                    runs["road2"],
-                    quantity,
-                    title=f"{quantity}(t) on road 2, {name}, {variant} variant",
+                figs[f"{names[name]}_{quantity}_road2_{name}_{variant}.png"] = (
+                    plotting.plot_velocity_segments(
+                        runs["road2"],
+                        quantity,
+                        title=f"{quantity}(t) on road 2, {name}, {variant} variant",
+                    )
                 )
-                save_figure(fig, folder / f"{figs[name]}_{quantity}_road2_{name}_{variant}.png")
+    return figs
 
 
-# --- the output folder: what a run owns ----------------------------------------------------
+# --- the run: a record, written by antislip.writers.reproduction -------------------------
 
 
-def _inside(target: Path, rel: object) -> Path | None:
-    """``target / rel`` when ``rel`` is a plain relative path with no link on the way.
+class Reproduction(NamedTuple):
+    """What a reproduction computed: its metrics (metrics.json), Simulation 1's run and the
+    controller it learned (None when Simulation 1 did not run), Simulation 2's runs."""
 
-    None for anything else: not a string, empty, absolute, with ``..``, ``.`` or empty
-    parts, a backslash or NUL, or a folder on the way that is a symbolic link or not a
-    folder. The last part itself may be anything (the caller looks at it with lstat).
-    """
-    if not isinstance(rel, str) or not rel or "\\" in rel or "\x00" in rel:
-        return None
-    parts = rel.split("/")
-    if rel.startswith("/") or any(p in ("", ".", "..") for p in parts):
-        return None
-    cur = target
-    for part in parts[:-1]:
-        cur = cur / part
-        try:
-            mode = os.lstat(cur).st_mode
-        except FileNotFoundError:
-            continue  # not there yet: nothing below it exists either
-        except OSError:
-            return None
-        if not stat.S_ISDIR(mode):
-            return None
-    return cur / parts[-1]
-
-
-def _read_manifest(target: Path) -> tuple[list[str], list[str]] | None:
-    """(files, folders) a previous run recorded, ([], []) for none, None if unreadable."""
-    path = target / MANIFEST
-    try:
-        st = os.lstat(path)
-    except FileNotFoundError:
-        return [], []
-    except OSError:
-        return None
-    if not stat.S_ISREG(st.st_mode) or st.st_size > MANIFEST_MAX_BYTES:
-        return None
-    try:
-        flags = os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0)
-        with os.fdopen(os.open(path, flags), "rb") as fh:
-            data = json.loads(fh.read(MANIFEST_MAX_BYTES + 1))
-    except (OSError, ValueError, RecursionError):
-        return None
-    if not isinstance(data, dict) or data.get("format") != MANIFEST_FORMAT:
-        return None
-    files, folders = data.get("files"), data.get("folders")
-    return (
-        [f for f in files if isinstance(f, str)] if isinstance(files, list) else [],
-        [f for f in folders if isinstance(f, str)] if isinstance(folders, list) else [],
-    )
-
-
-def _write_manifest(target: Path, files: set[str], folders: set[str]) -> None:
-    write_json(
-        target / MANIFEST,
-        {
-            "format": MANIFEST_FORMAT,
-            "version": 1,
-            "files": sorted(files),
-            "folders": sorted(folders),
-        },
-    )
-
-
-def _lmode(path: Path) -> int | None:
-    try:
-        return os.lstat(path).st_mode
-    except OSError:
-        return None
-
-
-def _install(stage: Path, target: Path, say: Callable[[str], None]) -> None:
-    """Move the staged files into ``target``; remove only the previous run's stale files."""
-    files = {p.relative_to(stage).as_posix() for p in stage.rglob("*") if p.is_file()}
-    folders = {p.relative_to(stage).as_posix() for p in stage.rglob("*") if p.is_dir()}
-    # Check every destination before anything is removed or moved.
-    for rel in sorted(files | folders | {MANIFEST}):
-        dest = _inside(target, rel)
-        mode = None if dest is None else _lmode(dest)
-        if dest is None or (
-            mode is not None and (stat.S_ISDIR(mode) != (rel in folders) or stat.S_ISLNK(mode))
-        ):
-            raise AntislipInputError(
-                f"output folder {str(target)!r}: {rel!r} is in the way (a link, or a file where"
-                " a folder belongs or the reverse); move it away and rerun"
-            )
-    old = _read_manifest(target)
-    if old is None:
-        say(f"{target / MANIFEST} is not a manifest this program wrote: no old file removed")
-        old = ([], [])
-    old_files, old_folders = set(old[0]), set(old[1])
-    created = {d for d in folders if _lmode(target / d) is None}
-    own_folders = created | (old_folders & folders)
-    # Record first what may be left here, so an interrupted install is cleaned up next time.
-    _write_manifest(target, old_files | files, old_folders | own_folders)
-    for rel in sorted((old_files - files) | (set(COMPLETION_FILES) & files)):
-        dest = _inside(target, rel)
-        mode = None if dest is None else _lmode(dest)
-        if dest is not None and mode is not None and stat.S_ISREG(mode):
-            try:
-                dest.unlink()
-            except OSError as exc:
-                say(f"could not remove the stale file {dest}: {exc.strerror or exc}")
-    for rel in sorted(folders, key=lambda r: r.count("/")):
-        (target / rel).mkdir(exist_ok=True)
-    for rel in sorted(files, key=lambda r: (r in COMPLETION_FILES, r)):
-        os.replace(stage / rel, target / rel)
-    for rel in sorted(old_folders - folders, key=lambda r: -r.count("/")):
-        dest = _inside(target, rel)
-        mode = None if dest is None else _lmode(dest)
-        if dest is not None and mode is not None and stat.S_ISDIR(mode):
-            try:
-                dest.rmdir()  # only when empty: a user's file keeps its folder
-            except OSError:
-                own_folders.add(rel)
-    _write_manifest(target, files, own_folders)
+    metrics: dict[str, Any]
+    sim1: RunResult | None
+    controller: DHPController | None
+    sim2: dict[str, dict[str, dict[str, RunResult]]]
 
 
 def _sha256(path: str | os.PathLike[str]) -> str:
@@ -390,69 +267,39 @@ def _sha256(path: str | os.PathLike[str]) -> str:
     return h.hexdigest()
 
 
-def _to_terminal(msg: str) -> None:
-    """A progress line on stderr, when stderr is a terminal: a log or a pipe gets the
-    result, or on a failure its one line, and nothing else."""
-    err = sys.stderr
-    if err is not None and getattr(err, "isatty", lambda: False)():
-        print(msg, file=err, flush=True)
+def run_reproduction(cfg: ReproduceConfig, say: Callable[[str], None]) -> Reproduction:
+    """Run Simulations 1-3 (and the deploy critic where DHP runs); the record, unwritten.
 
-
-def reproduce(
-    out: str | Path,
-    cfg: ReproduceConfig | None = None,
-    progress: Callable[[str], None] | None = None,
-) -> dict[str, Any]:
-    """Run Simulations 1-3 and write figures, metrics.json and REPORT.md into ``out``.
-
-    Also writes ``manifest.json``, the list of the files written; a rerun into ``out``
-    removes the files of the previous run's manifest that it does not write again, and
-    nothing else.
+    ``say`` gets a progress line before each part.
     """
-    cfg = cfg or ReproduceConfig()
-    say = progress or _to_terminal
-    target = check_writable_dir(out)
-    stage = Path(tempfile.mkdtemp(prefix=".incomplete-", dir=target))
-    t0 = time.perf_counter()
-    try:
-        sim1 = None
-        sha = None
-        if cfg.weights is not None:
-            # The file gives the learned state; the learning goes on with cfg.settings, as
-            # for a scenario's controller.weights (one rule everywhere).
-            loaded = DHPController.load(cfg.weights, params=cfg.params)
-            if loaded.T != PlantConfig().T:
-                raise AntislipInputError(
-                    f"{cfg.weights}: learned with T = {loaded.T:g} s; the reproduction samples"
-                    f" at T = {PlantConfig().T:g} s"
-                )
-            ctrl: DHPController | None = DHPController(
-                cfg.settings, cfg.params, loaded.T, loaded.seed, state=loaded.state
+    sim1 = None
+    sha = None
+    if cfg.weights is not None:
+        # The file gives the learned state; the learning goes on with cfg.settings, as
+        # for a scenario's controller.weights (one rule everywhere).
+        loaded = DHPController.load(cfg.weights, params=cfg.params)
+        if loaded.T != PlantConfig().T:
+            raise AntislipInputError(
+                f"{cfg.weights}: learned with T = {loaded.T:g} s; the reproduction samples"
+                f" at T = {PlantConfig().T:g} s"
             )
-            sha = _sha256(cfg.weights)
-            say(f"simulation 1 skipped: DHP starts from {cfg.weights}")
-        elif "dhp" in cfg.controllers:
-            say(f"simulation 1: learning from scratch, seed {cfg.seed}, {cfg.sim1_steps} steps")
-            ctrl, sim1 = simulation1(
-                seed=cfg.seed,
-                steps=cfg.sim1_steps,
-                settings=cfg.settings,
-                plant=PlantConfig(params=cfg.params),
-            )
-            write_learning_files(sim1, stage / "sim1")
-            ctrl.save(stage / "sim1" / "weights.npz")
-        else:
-            ctrl = None
-        sim2 = run_simulation2(ctrl, cfg, say)
-        metrics = collect_metrics(sim1, sim2, cfg, weights_sha256=sha)
-        if "dhp" in cfg.controllers:
-            metrics["deploy"] = deploy_metrics(run_deploy(cfg, say))
-        say("writing figures")
-        _figures(sim1, sim2, stage)
-        write_json(stage / "metrics.json", metrics)
-        write_text(stage / "REPORT.md", render_report(metrics))
-        _install(stage, target, say)
-    finally:
-        shutil.rmtree(stage, ignore_errors=True)
-    say(f"done in {time.perf_counter() - t0:.1f} s: {target / 'REPORT.md'}")
-    return metrics
+        ctrl: DHPController | None = DHPController(
+            cfg.settings, cfg.params, loaded.T, loaded.seed, state=loaded.state
+        )
+        sha = _sha256(cfg.weights)
+        say(f"simulation 1 skipped: DHP starts from {cfg.weights}")
+    elif "dhp" in cfg.controllers:
+        say(f"simulation 1: learning from scratch, seed {cfg.seed}, {cfg.sim1_steps} steps")
+        ctrl, sim1 = simulation1(
+            seed=cfg.seed,
+            steps=cfg.sim1_steps,
+            settings=cfg.settings,
+            plant=PlantConfig(params=cfg.params),
+        )
+    else:
+        ctrl = None
+    sim2 = run_simulation2(ctrl, cfg, say)
+    metrics = collect_metrics(sim1, sim2, cfg, weights_sha256=sha)
+    if "dhp" in cfg.controllers:
+        metrics["deploy"] = deploy_metrics(run_deploy(cfg, say))
+    return Reproduction(metrics, sim1, ctrl if sim1 is not None else None, sim2)

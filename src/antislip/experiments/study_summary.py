@@ -7,12 +7,9 @@ the batch engine; [`stats`][] is the one distribution summary every study file
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
-
-from antislip.io import save_figure
 
 
 class Study(Protocol):
@@ -114,30 +111,29 @@ def summary_table(result: Study, summary: dict[str, Any] | None = None) -> str:
     return "\n".join(lines)
 
 
-def figures(result: Study, folder: Path) -> list[Path]:
-    """One figure a metric: histogram (Simulation 1) or box plots per controller (Sim 2)."""
+def figures(result: Study) -> dict[str, Any]:
+    """One figure a metric, by file name: histogram (Simulation 1) or box plots per
+    controller (Simulation 2); [`antislip.writers.study_files`][] saves them."""
     from antislip.experiments import plotting
 
-    paths = []
+    figs: dict[str, Any] = {}
     if result.study == "sim1":
         for m in SIM1_METRICS:
-            fig = plotting.plot_distribution(
+            figs[f"sim1_{m}.png"] = plotting.plot_distribution(
                 {"dhp": result.column(m)}, f"{m} [{UNITS[m]}]", kind="hist",
                 title=f"Simulation 1 over {len(result.records)} seeds: {m}",
             )  # fmt: skip
-            paths.append(save_figure(fig, folder / f"sim1_{m}.png"))
-        return paths
+        return figs
     for v in result.config["variants"]:
         for m in SIM2_METRICS:
             groups = {
                 c: result.column(m, variant=v, controller=c) for c in result.config["controllers"]
             }
-            fig = plotting.plot_distribution(
+            figs[f"sim2_{m}_{v}.png"] = plotting.plot_distribution(
                 groups, f"{m} [{UNITS[m]}]",
                 title=f"Simulation 2, {result.config['runs']} random roads, {v} variant: {m}",
             )  # fmt: skip
-            paths.append(save_figure(fig, folder / f"sim2_{m}_{v}.png"))
-    return paths
+    return figs
 
 
 __all__ = [

@@ -16,12 +16,10 @@ from __future__ import annotations
 import csv
 import io as _stdio
 from collections.abc import Callable, Sequence
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from antislip import io
 from antislip.experiments.suite import START_JITTER, TAG_BESIDE, TAG_METRIC, SuiteResult
 from antislip.experiments.suite_metrics import METRICS, SLIP_BAND, SPIN_SLIP
 from antislip.experiments.suite_verdicts import scenario_ranks, tag_ranks, tag_table
@@ -350,43 +348,30 @@ def aggregate(result: SuiteResult) -> list[str]:
     return lines
 
 
-def write_suite(
+def suite_figures(
     result: SuiteResult,
-    folder: Path,
-    *,
-    command: str = "antislip suite",
-    figures: bool = True,
     grip_map: Callable[[str], Any] | None = None,
     path_xy: Callable[[str], Any] | None = None,
-    notes: Sequence[str] = (),
-) -> list[Path]:
-    """Write leaderboard.csv, SUITE.md and (optionally) the figures into ``folder``.
+) -> dict[str, Any]:
+    """The suite's figures by file name: each controller's stress figure (a stress run),
+    then each scenario's; ``grip_map(name)`` and ``path_xy(name)`` give a scenario's map
+    shading and reference path ([`antislip.writers.study_files`][] saves them)."""
+    from antislip.experiments.suite_plots import scenario_figure
 
-    ``grip_map(name)`` and ``path_xy(name)`` give a scenario's map shading and reference path
-    for its figure; ``notes`` are lines SUITE.md adds (controllers left out and why).
-    """
-    written = [
-        io.write_text(folder / "leaderboard.csv", leaderboard_csv(result)),
-        io.write_text(folder / "SUITE.md", suite_markdown(result, command, notes)),
-    ]
-    if figures:
-        from antislip.experiments.suite_plots import scenario_figure
+    figs: dict[str, Any] = {}
+    if result.stress is not None:
+        from antislip.experiments.suite_plots import stress_figure
 
-        if result.stress is not None:
-            from antislip.experiments.suite_plots import stress_figure
-
-            for ctl in result.controllers:
-                fig = stress_figure(result, ctl)
-                written.append(io.save_figure(fig, folder / f"stress_{ctl}.png"))
-        for sc in result.scenarios:
-            fig = scenario_figure(
-                result,
-                sc,
-                grip_map(sc) if grip_map is not None else None,
-                path_xy(sc) if path_xy is not None else None,
-            )
-            written.append(io.save_figure(fig, folder / f"suite_{sc}.png"))
-    return written
+        for ctl in result.controllers:
+            figs[f"stress_{ctl}.png"] = stress_figure(result, ctl)
+    for sc in result.scenarios:
+        figs[f"suite_{sc}.png"] = scenario_figure(
+            result,
+            sc,
+            grip_map(sc) if grip_map is not None else None,
+            path_xy(sc) if path_xy is not None else None,
+        )
+    return figs
 
 
 def _tag_text(result: SuiteResult) -> list[str]:
@@ -443,5 +428,5 @@ __all__ = [
     "failures",
     "leaderboard_csv",
     "suite_markdown",
-    "write_suite",
+    "suite_figures",
 ]

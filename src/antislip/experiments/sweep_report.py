@@ -14,7 +14,6 @@ main metrics' distribution per value of each such key (a histogram when only see
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -22,7 +21,6 @@ import numpy as np
 from antislip.experiments.study import RunTable
 from antislip.experiments.study_summary import stats
 from antislip.experiments.sweep import SweepResult
-from antislip.io import save_figure, write_bytes, write_json
 
 #: The metrics summarized and plotted, per task, with their units.
 MAIN_METRICS = {
@@ -54,8 +52,8 @@ def table_csv(cols: dict[str, np.ndarray]) -> str:
     return RunTable(cols).to_csv()
 
 
-def write_parquet(cols: dict[str, np.ndarray], path: Path) -> Path | None:
-    """Write the table as Parquet (atomically) if pyarrow imports; None when it does not."""
+def parquet_bytes(cols: dict[str, np.ndarray]) -> bytes | None:
+    """The table as Parquet bytes if pyarrow imports; None when it does not."""
     try:
         import pyarrow as pa
         import pyarrow.parquet as pq
@@ -64,7 +62,7 @@ def write_parquet(cols: dict[str, np.ndarray], path: Path) -> Path | None:
     table = pa.table({k: pa.array(v.tolist()) for k, v in cols.items()})
     sink = pa.BufferOutputStream()
     pq.write_table(table, sink)
-    return write_bytes(path, sink.getvalue().to_pybytes())
+    return bytes(sink.getvalue().to_pybytes())
 
 
 def _groups(result: SweepResult) -> dict[str, dict[str, np.ndarray]]:
@@ -111,13 +109,14 @@ def _metrics(result: SweepResult) -> dict[str, str]:
     return merged
 
 
-def sweep_figures(result: SweepResult, folder: Path) -> list[Path]:
-    """One figure a main metric and grid key (box plots per value), or a histogram each."""
+def sweep_figures(result: SweepResult) -> dict[str, Any]:
+    """One figure a main metric and grid key (box plots per value), or a histogram each,
+    by file name ([`antislip.writers.study_files`][] saves them)."""
     from antislip.experiments import plotting
 
     cols = result.batch.table()
     groups = _groups(result) or {"": {"all runs": np.ones(len(result.plan.points), dtype=bool)}}
-    paths = []
+    figs: dict[str, Any] = {}
     n = len(result.plan.points)
     for m, unit in _metrics(result).items():
         label = f"{m} [{unit}]" if unit else m
@@ -127,26 +126,14 @@ def sweep_figures(result: SweepResult, folder: Path) -> list[Path]:
                 data, label, kind="box" if key else "hist",
                 title=f"sweep of {n} runs: {m}" + (f" by {key}" if key else ""),
             )  # fmt: skip
-            name = f"sweep_{m}" + (f"_by_{key.replace('.', '_')}" if key else "") + ".png"
-            paths.append(save_figure(fig, folder / name))
-    return paths
+            figs[f"sweep_{m}" + (f"_by_{key.replace('.', '_')}" if key else "") + ".png"] = fig
+    return figs
 
 
-def write_sweep_files(result: SweepResult, folder: Path, figures: bool = True) -> list[Path]:
-    """``runs.csv``, ``runs.parquet`` (with pyarrow), ``summary.json`` and the figures."""
-    table = result.table
-    cols = dict(table.columns)
-    paths = [table.save(folder / "runs.csv")]
-    parquet = write_parquet(cols, folder / "runs.parquet")
-    if parquet is not None:
-        paths.append(parquet)
-    summary = summarize_sweep(result)
-    # no wall time, no runner: the same sweep gives the same file wherever it ran
-    paths.append(write_json(folder / "summary.json", {"sweep": result.plan.description,
-                                                      "summary": summary}))  # fmt: skip
-    if figures:
-        paths += sweep_figures(result, folder)
-    return paths
+def sweep_summary_file(result: SweepResult) -> dict[str, Any]:
+    """The content of a sweep's ``summary.json``: no wall time, no runner, so the same
+    sweep gives the same file wherever it ran."""
+    return {"sweep": result.plan.description, "summary": summarize_sweep(result)}
 
 
 def summary_line(result: SweepResult, summary: dict[str, Any] | None = None) -> str:
@@ -165,8 +152,8 @@ __all__ = [
     "MAIN_METRICS",
     "summarize_sweep",
     "summary_line",
+    "parquet_bytes",
     "sweep_figures",
+    "sweep_summary_file",
     "table_csv",
-    "write_parquet",
-    "write_sweep_files",
 ]
