@@ -16,19 +16,13 @@ from typing import Any
 import numpy as np
 
 from antislip.errors import AntislipInputError
-from antislip.experiments.learning import SUCCESS_RMS
+from antislip.experiments.learning import succeeded
 from antislip.loops.log import SUMMARY_FIELDS, log_series, summary_record
-from antislip.loops.step import STATUS_OK
+from antislip.loops.stream import rms_from_sums
 from antislip.result import RunResult, status_of
 
 #: Summary field -> its entry in a run's summary vector.
 _S = {name: i for i, name in enumerate(SUMMARY_FIELDS)}
-
-
-def succeeded(status: np.ndarray, rms_v: np.ndarray, rms_omega: np.ndarray) -> np.ndarray:
-    # The Simulation-1 success criterion of experiments.learning, on arrays (NaN RMS: failed).
-    with np.errstate(invalid="ignore"):
-        return (status == STATUS_OK) & (rms_v <= SUCCESS_RMS) & (rms_omega <= SUCCESS_RMS)
 
 
 @dataclass(frozen=True)
@@ -53,8 +47,7 @@ class BatchResult:
         return self.summary[:, _S["steps"]].astype(np.int64)
 
     def _rms(self, sse: int, count: np.ndarray) -> np.ndarray:
-        with np.errstate(invalid="ignore", divide="ignore"):
-            return np.where(count > 0, np.sqrt(self.summary[:, sse] / np.maximum(count, 1)), np.nan)
+        return rms_from_sums(self.summary[:, sse], count)
 
     @property
     def rms_v_error(self) -> np.ndarray:

@@ -8,6 +8,7 @@ included. [`run_learning`][] returns a [`RunResult`][antislip.result.RunResult].
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -21,7 +22,8 @@ from antislip.loops.faults import NO_FAULTS, Faults
 from antislip.loops.kernel import EARLY_STEPS, SETTLE_TOL, SETTLE_WINDOW
 from antislip.loops.log import WHEEL_SERIES, log_series
 from antislip.loops.runner import closed_loop
-from antislip.loops.stream import ErrorSums
+from antislip.loops.step import STATUS_OK
+from antislip.loops.stream import ErrorSums, SettleTracker
 from antislip.model.plant import PlantConfig
 from antislip.result import RunResult, status_of, status_text_of
 
@@ -110,8 +112,32 @@ def learning_metrics(
     sums = ErrorSums(SETTLE_FROM, EARLY_STEPS)
     ev = series["v"] - series["v_d"]
     sums.add(0, ev, series["omega"] - series["omega_d"])
-    settled = weights_settled_step(weight_steps, action_weights)
-    return metrics_from_sums(sums, settled, status, seed, int(ev.size))
+    return metrics_from_sums(sums, _settled(weight_steps, action_weights), status, seed, ev.size)
+
+
+def _settled(steps: np.ndarray, weights: np.ndarray) -> int | None:
+    """The settling step of a whole weight log, by the streamed runs' own accumulator
+    ([`SettleTracker`][antislip.loops.stream.SettleTracker] fed in one piece):
+    [`weights_settled_step`][] is the same definition written on the whole log, which the
+    tests hold it to."""
+    n = steps.shape[0]
+    if n == 0:
+        return None
+    spacing = int(steps[1] - steps[0]) if n > 1 else 1
+    if n > 1 and not np.all(np.diff(steps) == spacing):
+        raise AntislipInputError("weights_settled_step needs evenly spaced steps")
+    tracker = SettleTracker(spacing, weights.shape[1])
+    tracker.feed(steps, np.asarray(weights, dtype=np.float64))
+    return tracker.settled_step()
+
+
+def succeeded(status: np.ndarray, rms_v: np.ndarray, rms_omega: np.ndarray) -> np.ndarray:
+    """The Simulation-1 success criterion, elementwise: the run ended ok (`STATUS_OK`) and
+    both RMS errors are at most `SUCCESS_RMS` (a nan RMS, no such step: failed).
+
+    The one definition of ``success``: a learning run's metrics and a batch's rows."""
+    with np.errstate(invalid="ignore"):
+        return (status == STATUS_OK) & (rms_v <= SUCCESS_RMS) & (rms_omega <= SUCCESS_RMS)
 
 
 def metrics_from_sums(
@@ -139,13 +165,9 @@ def metrics_from_sums(
             f"status ok and both RMS errors over steps {SETTLE_FROM}.. at most {SUCCESS_RMS}"
         ),
     }
-    m["success"] = bool(
-        status == "ok"
-        and m["rms_v_error"] is not None
-        and m["rms_omega_error"] is not None
-        and m["rms_v_error"] <= SUCCESS_RMS
-        and m["rms_omega_error"] <= SUCCESS_RMS
-    )
+    rms_v, rms_w = (math.nan if m[k] is None else m[k] for k in ("rms_v_error", "rms_omega_error"))
+    code = STATUS_OK if status == "ok" else 0  # any step: not ok
+    m["success"] = bool(succeeded(np.asarray(code), np.asarray(rms_v), np.asarray(rms_w)))
     return m
 
 

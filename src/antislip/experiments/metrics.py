@@ -15,6 +15,7 @@ from scipy.spatial.distance import directed_hausdorff
 from antislip.control.path import QUARTER_TURN, PathParams, distances_to_path
 from antislip.errors import AntislipInputError
 from antislip.experiments.tracking import path_deviation
+from antislip.loops.stream import rms_from_sums
 
 #: Adaptation: |v - v_d| and |omega - omega_d| below these and staying so for ADAPT_HOLD steps.
 ADAPT_TOL_V = 0.05
@@ -28,8 +29,9 @@ MIN_SEGMENT = 1.0
 
 
 def rms(x: np.ndarray) -> float | None:
-    """Root mean square, or None for an empty array."""
-    return float(np.sqrt(np.mean(np.square(x)))) if np.size(x) else None
+    """Root mean square, or None for an empty array
+    ([`rms_from_sums`][antislip.loops.stream.rms_from_sums] of the squares' sum)."""
+    return float(rms_from_sums(np.sum(np.square(x)), np.size(x))) if np.size(x) else None
 
 
 def time_aligned_distance(a: Any, b: Any) -> float:

@@ -34,6 +34,19 @@ ERROR_FIELDS = (
 )  # fmt: skip
 
 
+def rms_from_sums(sse: np.ndarray | float, n: np.ndarray | float) -> np.ndarray:
+    """Root mean square of ``n`` values whose squares sum to ``sse``: ``sqrt(sse / n)``,
+    nan where ``n`` is 0 (arrays elementwise, or two numbers).
+
+    The one definition of every RMS figure: [`ErrorSums.rms`][] (a learning run, held in
+    memory or streamed), a batch's rows (``BatchResult.rms_v_error``, from the kernel's sums)
+    and a tracking run's summary (``experiments.metrics.rms``, over its whole log).
+    """
+    count = np.asarray(n, dtype=np.float64)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(count > 0, np.sqrt(sse / np.maximum(count, 1)), np.nan)
+
+
 class ErrorSums:
     """Velocity-error sums of a run fed in order, chunk by chunk.
 
@@ -74,7 +87,7 @@ class ErrorSums:
         s = self.values
 
         def root(sse: float, n: float) -> float | None:
-            x = math.sqrt(sse / n) if n > 0 else math.nan
+            x = float(rms_from_sums(sse, n))
             return x if math.isfinite(x) else None
 
         return {
