@@ -66,6 +66,14 @@ def simulation1_commands(n: int, T: float = 0.01, k0: int = 0) -> np.ndarray:
     return np.stack([2.0 * np.sin(np.pi * t / 600.0), 1.5 * np.cos(np.pi * t / 1200.0)], axis=1)
 
 
+def _spacing(steps: np.ndarray) -> int:
+    """The steps between the samples of a weight log (1 for one sample); one line if uneven."""
+    spacing = int(steps[1] - steps[0]) if steps.shape[0] > 1 else 1
+    if steps.shape[0] > 1 and not np.all(np.diff(steps) == spacing):
+        raise AntislipInputError("weights_settled_step needs evenly spaced steps")
+    return spacing
+
+
 def weights_settled_step(
     steps: np.ndarray, weights: np.ndarray, window: int = SETTLE_WINDOW, tol: float = SETTLE_TOL
 ) -> int | None:
@@ -81,9 +89,7 @@ def weights_settled_step(
     n = steps.shape[0]
     if n == 0:
         return None
-    spacing = int(steps[1] - steps[0]) if n > 1 else 1
-    if n > 1 and not np.all(np.diff(steps) == spacing):
-        raise AntislipInputError("weights_settled_step needs evenly spaced steps")
+    spacing = _spacing(steps)
     # Rows after t inside [t, t + window]; at least one, so that a window always compares two
     # samples even when the log is sparser than the window.
     rows = max(1, window // spacing)
@@ -120,13 +126,9 @@ def _settled(steps: np.ndarray, weights: np.ndarray) -> int | None:
     ([`SettleTracker`][antislip.loops.stream.SettleTracker] fed in one piece):
     [`weights_settled_step`][] is the same definition written on the whole log, which the
     tests hold it to."""
-    n = steps.shape[0]
-    if n == 0:
+    if steps.shape[0] == 0:
         return None
-    spacing = int(steps[1] - steps[0]) if n > 1 else 1
-    if n > 1 and not np.all(np.diff(steps) == spacing):
-        raise AntislipInputError("weights_settled_step needs evenly spaced steps")
-    tracker = SettleTracker(spacing, weights.shape[1])
+    tracker = SettleTracker(_spacing(steps), weights.shape[1])
     tracker.feed(steps, np.asarray(weights, dtype=np.float64))
     return tracker.settled_step()
 
