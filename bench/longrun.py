@@ -14,7 +14,7 @@ it says so), and the targets of issue 13 are printed beside them as ratios, neve
    loop alone over the same N steps in chunks (state carried, its log written and dropped)
    in this process (targets: peak under 300 MB at 10^7 steps and not growing with N; wall
    at most 1.3 x the compiled loop's). The command's time includes its start-up and its two
-   figures; the streamed engine alone (:func:`~antislip.writers.run_folder.learn_in_folder`
+   figures; the streamed engine alone (:func:`~antislip.experiments.longrun.learn_streaming`
    in this process) is given too. CPU time (user + system) is given beside wall time: on a
    shared machine it is the steadier of the two.
 """
@@ -46,13 +46,14 @@ from antislip.experiments.learning import simulation1_commands  # noqa: E402
 from antislip.experiments.longrun import (  # noqa: E402
     CHUNK,
     LongRunOptions,
+    learn_streaming,
     simulation1_source,
 )
 from antislip.loops.runner import closed_loop  # noqa: E402
 from antislip.model.integrate import plant_step  # noqa: E402
 from antislip.model.plant import PlantConfig  # noqa: E402
 from antislip.model.roads import FieldArrays  # noqa: E402
-from antislip.writers.run_folder import learn_in_folder  # noqa: E402
+from antislip.writers.run_folder import folder_setup  # noqa: E402
 
 ANTISLIP = Path(sys.executable).with_name("antislip")
 KERNEL_TARGET = 1_000_000
@@ -181,9 +182,9 @@ def long_run_report(steps: list[int]) -> None:
             kernel, kernel_cpu = _compiled_loop_seconds(n)
             t, c = time.perf_counter(), _cpu_self()
             pc = PlantConfig()
-            learn_in_folder(
-                DHPController(seed=0), pc, n, simulation1_source(pc.T), out,
-                options=LongRunOptions(),
+            learn_streaming(
+                DHPController(seed=0), pc, n, simulation1_source(pc.T),
+                options=LongRunOptions(), setup=folder_setup(out),
             )  # fmt: skip
             engine, engine_cpu = time.perf_counter() - t, _cpu_self() - c
             size = (out / "run.npz").stat().st_size / 2**20

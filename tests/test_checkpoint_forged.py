@@ -24,12 +24,22 @@ from antislip.experiments.longrun import (
     CHECKPOINT,
     RUN_DIR,
     LongRunOptions,
+    StreamedRun,
+    learn_streaming,
     simulation1_source,
 )
 from antislip.experiments.longrun_checkpoint import read_checkpoint
 from antislip.loops.faults import Faults
 from antislip.model.plant import PlantConfig
-from antislip.writers.run_folder import learn_in_folder, write_checkpoint
+from antislip.writers.run_folder import folder_setup, write_checkpoint
+
+
+def learn_in_folder(*args: Any, **kwargs: Any) -> StreamedRun:
+    """learn_streaming(ctrl, plant, steps, commands, ...) into the output folder given
+    fifth: its checkpoints, full log and resume (``folder_setup``)."""
+    *head, folder = args
+    return learn_streaming(*head, setup=folder_setup(folder), **kwargs)
+
 
 STEPS, CHUNK, EVERY = 4600, 400, 3600
 OPTS = LongRunOptions(checkpoint_every=EVERY, chunk=CHUNK)

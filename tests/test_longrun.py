@@ -26,6 +26,7 @@ from antislip.experiments.longrun import (
     LongRunOptions,
     StreamedRun,
     full_log_parts,
+    learn_streaming,
     read_full_log,
     simulation1_source,
     stepped_source,
@@ -36,7 +37,7 @@ from antislip.loops.faults import Faults
 from antislip.loops.stream import ErrorSums, SettleTracker, Thinned, last_bad_window
 from antislip.model.plant import PlantConfig, stepped_torques
 from antislip.writers.run_files import write_learning_files
-from antislip.writers.run_folder import learn_in_folder, write_checkpoint
+from antislip.writers.run_folder import folder_setup, write_checkpoint
 
 T = 0.01
 
@@ -139,6 +140,13 @@ def test_stepped_source_in_chunks_equals_the_whole_profile() -> None:
     whole = stepped_torques(bp, 400, T)
     src = stepped_source(bp, T)
     assert np.array_equal(np.concatenate([src(0, 123), src(123, 277)]), whole)
+
+
+def learn_in_folder(*args: Any, **kwargs: Any) -> StreamedRun:
+    """learn_streaming(ctrl, plant, steps, commands, ...) into the output folder given
+    fifth: its checkpoints, full log and resume (``folder_setup``)."""
+    *head, folder = args
+    return learn_streaming(*head, setup=folder_setup(folder), **kwargs)
 
 
 # -- a streamed run is the run held in memory ------------------------------------------------

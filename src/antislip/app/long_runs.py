@@ -133,8 +133,13 @@ def run_learn(
     a progress bar shows on a terminal unless ``quiet``.
     """
     from antislip.app.inputs import read_command_csv
-    from antislip.experiments.longrun import LongRunOptions, simulation1_source, stepped_source
-    from antislip.writers.run_folder import learn_in_folder
+    from antislip.experiments.longrun import (
+        LongRunOptions,
+        learn_streaming,
+        simulation1_source,
+        stepped_source,
+    )
+    from antislip.writers.run_folder import folder_setup
 
     lrn = scn.learn or LearnSpec()
     cfg = scn.plant_config()
@@ -156,10 +161,10 @@ def run_learn(
         "k0": 0,
         "decimation": lrn.decimation,
     }
-    return learn_in_folder(
-        controller, cfg, lrn.steps, source, out, faults=scn.faults,
-        decimation=lrn.decimation, options=opts, settings=settings,
-        identity=identity, inputs=files, observers=[progress_observer("learn", quiet)],
+    setup = folder_setup(out, identity, files, [progress_observer("learn", quiet)])
+    return learn_streaming(
+        controller, cfg, lrn.steps, source, faults=scn.faults, decimation=lrn.decimation,
+        options=opts, settings=settings, setup=setup,
     )  # fmt: skip
 
 

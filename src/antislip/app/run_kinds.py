@@ -239,7 +239,8 @@ def _write_track(res: Any, job: tuple[Any, Any, str], cx: _Context) -> _Outcome:
     stage, out = cx.stage, cx.out
     stopped = res.metrics.get("interrupted_at")
     status = res.status_text if stopped is None else f"interrupted at step {stopped}"
-    write_tracking_files(res, stage, status)
+    summary = tracking_summary(res)  # a path distance a step: once, for the file and the line
+    write_tracking_files(res, stage, status, summary)
     if stopped is not None:
         return _Outcome(
             EXIT_INTERRUPTED,
@@ -251,7 +252,6 @@ def _write_track(res: Any, job: tuple[Any, Any, str], cx: _Context) -> _Outcome:
         )
     title = f"{name} velocity control on {cfg.plant.road.name}, {cfg.plant.variant} variant"
     write_figures(tracking_figures(res, cfg.plant.road, title, cfg.plant.params.b), stage)
-    summary = tracking_summary(res)
     return _Outcome(
         0,
         f"tracked the path with {name} on {cfg.plant.road.name} [{cfg.plant.variant}]: "

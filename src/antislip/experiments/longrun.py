@@ -171,6 +171,7 @@ class LearnChunks:
     ) -> None:  # fmt: skip
         self.ctrl, self.plant, self.steps, self.commands = ctrl, plant, steps, commands
         self.faults, self.dec, self.chunk = faults, dec, opts.chunk
+        self.options = opts  # how it is carried out: what a `setup` reads (resume, ...)
         self.stride = -(-steps // opts.max_points)
         n_samples = -(-steps // dec)
         self.wstride = -(-n_samples // opts.max_weight_points)
@@ -303,8 +304,8 @@ def learn_streaming(
 
     Nothing is written here: the record's files are written by its one writer
     ([`antislip.writers.run_files.write_learning_files`][], from ``antislip learn``), and
-    a run into an output folder (checkpoints, the full log, resume) is
-    [`antislip.writers.run_folder.learn_in_folder`][], which gives ``setup``.
+    a run into an output folder (checkpoints, the full log, resume) is this run with
+    [`antislip.writers.run_folder.folder_setup`][] as its ``setup``.
 
     Parameters
     ----------

@@ -35,12 +35,17 @@ def write_learning_files(run: RunResult, folder: str | os.PathLike[str]) -> dict
 
 
 def write_tracking_files(
-    run: RunResult, folder: str | os.PathLike[str], status: str
+    run: RunResult,
+    folder: str | os.PathLike[str],
+    status: str,
+    summary: dict[str, Any] | None = None,
 ) -> dict[str, Path]:
     """Write a tracking run as ``antislip track`` does: run.npz and metrics.json (atomic).
 
     ``run.npz`` holds the run's series and ``final_state``; ``metrics.json`` its ``status``
-    line, the whole-run summary, the per-segment figures and the run's settings.
+    line, the whole-run ``summary`` (its
+    [`tracking_summary`][antislip.experiments.metrics.tracking_summary], computed when not
+    given), the per-segment figures and the run's settings.
     """
     from antislip.experiments.metrics import segment_metrics, tracking_summary
 
@@ -49,7 +54,7 @@ def write_tracking_files(
     arrays["final_state"] = run.final_state
     record = {
         "status": status,
-        "summary": tracking_summary(run),
+        "summary": tracking_summary(run) if summary is None else summary,
         "segments": segment_metrics(run),
         "config": run.config,
     }

@@ -5,8 +5,9 @@ A long ``learn`` or ``track`` run ([`antislip.experiments.driver`][]) keeps a pr
 and at the first Ctrl-C), the files a resume reads back (the resolved scenario and the files
 it refers to), a tracking run's log parts and, with ``full_log``, a learning run's every step
 (``full_log.NNNNNN.npz``). The observers here write them at the chunk boundaries; the
-experiments only compute. [`learn_in_folder`][] is a learning run into an output folder,
-with resume; [`discard_run_dir`][] removes the private folder once the results are in place.
+experiments only compute. [`folder_setup`][] makes a learning run one into an output
+folder, with resume; [`discard_run_dir`][] removes the private folder once the results are
+in place.
 Every file is written atomically ([`antislip.io`][]).
 """
 
@@ -22,24 +23,9 @@ import numpy as np
 
 from antislip.errors import AntislipInputError
 from antislip.experiments.driver import ChunkRun, Observer, checkpoint_grid, read_resume
-from antislip.experiments.longrun import (
-    CHECKPOINT,
-    FULL_LOG,
-    RUN_DIR,
-    CommandSource,
-    LearnChunks,
-    LongRunOptions,
-    StreamedRun,
-    learn_streaming,
-)
+from antislip.experiments.longrun import CHECKPOINT, FULL_LOG, RUN_DIR, LearnChunks, Setup
 from antislip.experiments.longrun_checkpoint import checkpoint_members
 from antislip.io import write_bytes, write_npz
-from antislip.loops.faults import NO_FAULTS, Faults
-from antislip.model.plant import PlantConfig
-
-TYPE_CHECKING = False
-if TYPE_CHECKING:
-    from antislip.control.dhp_controller import DHPController
 
 
 def write_checkpoint(
@@ -111,35 +97,25 @@ def discard_run_dir(folder: str | os.PathLike[str]) -> None:
     shutil.rmtree(Path(folder) / RUN_DIR, ignore_errors=True)
 
 
-def learn_in_folder(
-    ctrl: DHPController,
-    plant: PlantConfig,
-    steps: int,
-    commands: CommandSource,
+def folder_setup(
     folder: str | os.PathLike[str],
-    *,
-    faults: Faults = NO_FAULTS,
-    decimation: int = 10,
-    options: LongRunOptions | None = None,
-    settings: dict[str, Any] | None = None,
     identity: str = "",
     inputs: dict[str, bytes] | None = None,
     observers: Sequence[Observer] = (),
-) -> StreamedRun:
-    """[`learn_streaming`][antislip.experiments.longrun.learn_streaming] into the output
-    folder ``folder``: its ``.antislip-run`` keeps the checkpoints and the streamed log.
+) -> Setup:
+    """The ``setup`` of [`learn_streaming`][antislip.experiments.longrun.learn_streaming]
+    that runs it into the output folder ``folder``, whose ``.antislip-run`` keeps the
+    checkpoints and the streamed log.
 
-    The record's files are written by its one writer
-    ([`antislip.writers.run_files.write_learning_files`][], from ``antislip learn``).
+    The run's [`LongRunOptions`][antislip.experiments.longrun.LongRunOptions] say how: a
+    resume goes on from the checkpoint there (else the folder starts afresh), a checkpoint
+    every ``checkpoint_every`` steps, the full log. The record's files are written by its
+    one writer ([`antislip.writers.run_files.write_learning_files`][]).
 
     Parameters
     ----------
-    ctrl, plant, steps, commands, faults, decimation, settings
-        As for [`learn_streaming`][antislip.experiments.longrun.learn_streaming].
     folder : path
         The output folder: its ``.antislip-run`` keeps the checkpoint and the streamed log.
-    options : LongRunOptions
-        Checkpoints, full log, resume.
     identity : str
         What the run is (the resolved scenario's text): a resume refuses a checkpoint of
         another run.
@@ -149,10 +125,10 @@ def learn_in_folder(
     observers : sequence of Observer
         More observers of the chunks (a progress bar), told after the files are written.
     """
-    opts = options or LongRunOptions()
     work = Path(folder) / RUN_DIR
 
     def setup(run: LearnChunks) -> tuple[int, list[Observer]]:
+        opts = run.options
         k = 0
         full_log = opts.full_log
         if opts.resume:
@@ -180,17 +156,14 @@ def learn_in_folder(
             watch.insert(0, FullLogFiles(work))
         return k, [*watch, *observers]
 
-    return learn_streaming(
-        ctrl, plant, steps, commands, faults=faults, decimation=decimation, options=opts,
-        settings=settings, setup=setup,
-    )  # fmt: skip
+    return setup
 
 
 __all__ = [
     "CheckpointFiles",
     "FullLogFiles",
     "discard_run_dir",
+    "folder_setup",
     "fresh_run_dir",
-    "learn_in_folder",
     "write_checkpoint",
 ]
