@@ -53,6 +53,7 @@ from antislip.loops.runner import closed_loop  # noqa: E402
 from antislip.model.integrate import plant_step  # noqa: E402
 from antislip.model.plant import PlantConfig  # noqa: E402
 from antislip.model.roads import FieldArrays  # noqa: E402
+from antislip.writers.run_folder import folder_setup  # noqa: E402
 
 ANTISLIP = Path(sys.executable).with_name("antislip")
 KERNEL_TARGET = 1_000_000
@@ -182,8 +183,8 @@ def long_run_report(steps: list[int]) -> None:
             t, c = time.perf_counter(), _cpu_self()
             pc = PlantConfig()
             learn_streaming(
-                DHPController(seed=0), pc, n, simulation1_source(pc.T), out,
-                options=LongRunOptions(),
+                DHPController(seed=0), pc, n, simulation1_source(pc.T),
+                options=LongRunOptions(), setup=folder_setup(out),
             )  # fmt: skip
             engine, engine_cpu = time.perf_counter() - t, _cpu_self() - c
             size = (out / "run.npz").stat().st_size / 2**20

@@ -8,8 +8,7 @@ included. [`run_learning`][] returns a [`RunResult`][antislip.result.RunResult].
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
+import math
 from typing import Any
 
 import numpy as np
@@ -19,12 +18,12 @@ from antislip.control.dhp_controller import DHPController, DHPSettings, guard_me
 from antislip.control.networks import N_WEIGHTS
 from antislip.control.spec import dhp_controller_spec
 from antislip.errors import AntislipInputError
-from antislip.io import write_json, write_npz
 from antislip.loops.faults import NO_FAULTS, Faults
 from antislip.loops.kernel import EARLY_STEPS, SETTLE_TOL, SETTLE_WINDOW
 from antislip.loops.log import WHEEL_SERIES, log_series
 from antislip.loops.runner import closed_loop
-from antislip.loops.stream import ErrorSums
+from antislip.loops.step import STATUS_OK
+from antislip.loops.stream import ErrorSums, SettleTracker
 from antislip.model.plant import PlantConfig
 from antislip.result import RunResult, status_of, status_text_of
 
@@ -67,15 +66,12 @@ def simulation1_commands(n: int, T: float = 0.01, k0: int = 0) -> np.ndarray:
     return np.stack([2.0 * np.sin(np.pi * t / 600.0), 1.5 * np.cos(np.pi * t / 1200.0)], axis=1)
 
 
-def write_learning_files(run: RunResult, folder: str | os.PathLike[str]) -> dict[str, Path]:
-    """Write a learning run as ``antislip learn`` does: run.npz and metrics.json (atomic)."""
-    out = Path(folder)
-    arrays = {k: run.series[k] for k in LEARNING_SERIES}
-    arrays.update({k: run.extras[k] for k in LEARNING_EXTRAS})
-    return {
-        "run": write_npz(out / "run.npz", arrays),
-        "metrics": write_json(out / "metrics.json", {**run.metrics, "config": run.settings}),
-    }
+def _spacing(steps: np.ndarray) -> int:
+    """The steps between the samples of a weight log (1 for one sample); one line if uneven."""
+    spacing = int(steps[1] - steps[0]) if steps.shape[0] > 1 else 1
+    if steps.shape[0] > 1 and not np.all(np.diff(steps) == spacing):
+        raise AntislipInputError("weights_settled_step needs evenly spaced steps")
+    return spacing
 
 
 def weights_settled_step(
@@ -93,9 +89,7 @@ def weights_settled_step(
     n = steps.shape[0]
     if n == 0:
         return None
-    spacing = int(steps[1] - steps[0]) if n > 1 else 1
-    if n > 1 and not np.all(np.diff(steps) == spacing):
-        raise AntislipInputError("weights_settled_step needs evenly spaced steps")
+    spacing = _spacing(steps)
     # Rows after t inside [t, t + window]; at least one, so that a window always compares two
     # samples even when the log is sparser than the window.
     rows = max(1, window // spacing)
@@ -124,8 +118,28 @@ def learning_metrics(
     sums = ErrorSums(SETTLE_FROM, EARLY_STEPS)
     ev = series["v"] - series["v_d"]
     sums.add(0, ev, series["omega"] - series["omega_d"])
-    settled = weights_settled_step(weight_steps, action_weights)
-    return metrics_from_sums(sums, settled, status, seed, int(ev.size))
+    return metrics_from_sums(sums, _settled(weight_steps, action_weights), status, seed, ev.size)
+
+
+def _settled(steps: np.ndarray, weights: np.ndarray) -> int | None:
+    """The settling step of a whole weight log, by the streamed runs' own accumulator
+    ([`SettleTracker`][antislip.loops.stream.SettleTracker] fed in one piece):
+    [`weights_settled_step`][] is the same definition written on the whole log, which the
+    tests hold it to."""
+    if steps.shape[0] == 0:
+        return None
+    tracker = SettleTracker(_spacing(steps), weights.shape[1])
+    tracker.feed(steps, np.asarray(weights, dtype=np.float64))
+    return tracker.settled_step()
+
+
+def succeeded(status: np.ndarray, rms_v: np.ndarray, rms_omega: np.ndarray) -> np.ndarray:
+    """The Simulation-1 success criterion, elementwise: the run ended ok (`STATUS_OK`) and
+    both RMS errors are at most `SUCCESS_RMS` (a nan RMS, no such step: failed).
+
+    The one definition of ``success``: a learning run's metrics and a batch's rows."""
+    with np.errstate(invalid="ignore"):
+        return (status == STATUS_OK) & (rms_v <= SUCCESS_RMS) & (rms_omega <= SUCCESS_RMS)
 
 
 def metrics_from_sums(
@@ -153,13 +167,9 @@ def metrics_from_sums(
             f"status ok and both RMS errors over steps {SETTLE_FROM}.. at most {SUCCESS_RMS}"
         ),
     }
-    m["success"] = bool(
-        status == "ok"
-        and m["rms_v_error"] is not None
-        and m["rms_omega_error"] is not None
-        and m["rms_v_error"] <= SUCCESS_RMS
-        and m["rms_omega_error"] <= SUCCESS_RMS
-    )
+    rms_v, rms_w = (math.nan if m[k] is None else m[k] for k in ("rms_v_error", "rms_omega_error"))
+    code = STATUS_OK if status == "ok" else 0  # any step: not ok
+    m["success"] = bool(succeeded(np.asarray(code), np.asarray(rms_v), np.asarray(rms_w)))
     return m
 
 
