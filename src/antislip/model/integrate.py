@@ -18,9 +18,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from antislip.model.params import P_B, P_CAP_L, P_CAP_R, P_R, ParamsLike
-from antislip.model.roads import FieldArrays, contacts_from_heading, field_value
-from antislip.model.slip import reduced_accelerations
+from antislip.model.params import P_B, P_CAP_L, P_CAP_R, P_D, P_MC, P_R, ParamsLike
+from antislip.model.roads import FieldArrays, contacts_from_heading, field_value, hard_field_value
+from antislip.model.slip import friction_term, input_matrix, mass_matrix, reduced_accelerations
 from antislip.model.tyre import (
     I_WL,
     I_WR,
@@ -206,6 +206,51 @@ def state_derivative(
     return d[0], d[1], d[2], d[3], d[4]
 
 
+@njit(cache=True, inline="always")
+def _rho_terms(
+    rl: float, rr: float, p: ParamsLike, variant: int
+) -> tuple[float, float, float, float, float, float, float, float, float]:
+    """What eq. (4) needs of rho alone: M_bar (14), B_bar (16) and det M_bar, as
+    [`antislip.model.slip.reduced_accelerations`][] computes them."""
+    m11, m12, m21, m22 = mass_matrix(rl, rr, p)
+    b11, b12, b21, b22 = input_matrix(rl, rr, p, variant)
+    return m11, m12, m21, m22, b11, b12, b21, b22, m11 * m22 - m12 * m21
+
+
+Terms = tuple[float, float, float, float, float, float, float, float, float]
+
+
+@njit(cache=True, inline="always")
+def _hard_stage(
+    x: float, y: float, th: float, v: float, w: float, tau_l: float, tau_r: float, h_v: float,
+    h_omega: float, p: ParamsLike, variant: int, field: FieldArrays, rl0: float, rr0: float,
+    terms: Terms,
+) -> tuple[float, float, float, float, float, float, float, Terms]:  # fmt: skip
+    """One RK stage of [`state_derivative`][] on a field with hard edges, the same numbers.
+
+    A hard field's gradient is zero, so d/dt(1/rho) = 0 and C_bar of eq. (15) is eq. (21)'s
+    ``[[0, -m_c d omega], [m_c d omega, 0]]``; the rho-only terms (``terms``, computed at
+    ``rl0``, ``rr0``) are reused while the wheels read the same rho (on most stages), and
+    only the two divisions by det M_bar remain. Returns ds/dt, (rho_l, rho_r) and the terms.
+    """
+    c = np.cos(th)
+    s = np.sin(th)
+    b = p[P_B]
+    xl, yl, xr, yr = contacts_from_heading(x, y, c, s, b)
+    rl = min(hard_field_value(xl, yl, field), p[P_CAP_L])
+    rr = min(hard_field_value(xr, yr, field), p[P_CAP_R])
+    if rl != rl0 or rr != rr0:
+        terms = _rho_terms(rl, rr, p, variant)
+    m11, m12, m21, m22, b11, b12, b21, b22, det = terms
+    mcd = p[P_MC] * p[P_D] * w
+    f_v, f_w = friction_term(v, w, rl, rr, p)
+    rhs1 = b11 * tau_l + b12 * tau_r - (-mcd * w) - h_v - f_v
+    rhs2 = b21 * tau_l + b22 * tau_r - mcd * v - h_omega - f_w
+    dv = (m22 * rhs1 - m12 * rhs2) / det
+    dw = (m11 * rhs2 - m21 * rhs1) / det
+    return v * c, v * s, w, dv, dw, rl, rr, terms
+
+
 @njit(cache=True)
 def plant_step(
     s: np.ndarray,
@@ -224,10 +269,13 @@ def plant_step(
     Returns (rho_l, rho_r) at the start of the interval, as the first RK stage read them
     (the loop logs them without evaluating the field again). Under ``tyre`` (variant 2) the
     state has 8 entries and the step is [`antislip.model.tyre.tyre_plant_step`][], which
-    returns the grip (mu_peak, times any cap) under each wheel instead.
+    returns the grip (mu_peak, times any cap) under each wheel instead. On a field with hard
+    edges each stage is `_hard_stage` (the same numbers as [`state_derivative`][], cheaper).
     """
     if variant == TYRE:
         return tyre_plant_step(s, tau_l, tau_r, h_v, h_omega, p, field, T, substeps)
+    if field[1] <= 0.0:
+        return _hard_plant_step(s, tau_l, tau_r, h_v, h_omega, p, variant, field, T, substeps)
     h = T / substeps
     # The parameters as a tuple of scalars: array arguments cost a reference-count round
     # trip on every call of the (many, small) functions below.
@@ -255,6 +303,49 @@ def plant_step(
         th += h / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
         v += h / 6.0 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3])
         w += h / 6.0 * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4])
+    s[0], s[1], s[2], s[3], s[4] = x, y, th, v, w
+    return rho_l, rho_r
+
+
+@njit(cache=True)
+def _hard_plant_step(
+    s: np.ndarray, tau_l: float, tau_r: float, h_v: float, h_omega: float, p: np.ndarray,
+    variant: int, field: FieldArrays, T: float, substeps: int,
+) -> tuple[float, float]:  # fmt: skip
+    """[`plant_step`][] of the paper variants on a field with hard edges (`_hard_stage`)."""
+    h = T / substeps
+    pt = (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9])
+    x, y, th, v, w = s[0], s[1], s[2], s[3], s[4]
+    rho_l = rho_r = 1.0
+    rl = rr = np.nan
+    tm = (np.nan, np.nan, np.nan, np.nan, np.nan, np.nan, np.nan, np.nan, np.nan)
+    hh = 0.5 * h
+    for i in range(substeps):
+        k1 = _hard_stage(x, y, th, v, w, tau_l, tau_r, h_v, h_omega, pt, variant, field, rl, rr, tm)
+        rl, rr, tm = k1[5], k1[6], k1[7]
+        if i == 0:
+            rho_l, rho_r = rl, rr
+        k2 = _hard_stage(
+            x + hh * k1[0], y + hh * k1[1], th + hh * k1[2], v + hh * k1[3], w + hh * k1[4],
+            tau_l, tau_r, h_v, h_omega, pt, variant, field, rl, rr, tm,
+        )  # fmt: skip
+        rl, rr, tm = k2[5], k2[6], k2[7]
+        k3 = _hard_stage(
+            x + hh * k2[0], y + hh * k2[1], th + hh * k2[2], v + hh * k2[3], w + hh * k2[4],
+            tau_l, tau_r, h_v, h_omega, pt, variant, field, rl, rr, tm,
+        )  # fmt: skip
+        rl, rr, tm = k3[5], k3[6], k3[7]
+        k4 = _hard_stage(
+            x + h * k3[0], y + h * k3[1], th + h * k3[2], v + h * k3[3], w + h * k3[4],
+            tau_l, tau_r, h_v, h_omega, pt, variant, field, rl, rr, tm,
+        )  # fmt: skip
+        rl, rr, tm = k4[5], k4[6], k4[7]
+        h6 = h / 6.0
+        x += h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
+        y += h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
+        th += h6 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
+        v += h6 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3])
+        w += h6 * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4])
     s[0], s[1], s[2], s[3], s[4] = x, y, th, v, w
     return rho_l, rho_r
 

@@ -375,6 +375,38 @@ def field_value(x: float, y: float, f: FieldArrays) -> tuple[float, float, float
     return rho, gx, gy
 
 
+@njit(cache=True, inline="always")
+def hard_field_value(x: float, y: float, f: FieldArrays) -> float:
+    """rho(x, y) of a packed field with hard edges (``smoothing = 0``): [`field_value`][]'s rho.
+
+    With hard edges a zone's weight is 0 or 1, so the overlay of [`field_value`][] gives the
+    value of the last zone that holds the point, exactly (its gradient is zero). The
+    polygons (laid last) are tested first; the rectangles are scanned from the last one back
+    and the scan stops at the first that holds the point.
+    """
+    n_rect = int(f[2])
+    n_poly = int(f[3])
+    if n_rect == 0 and n_poly == 0:
+        return f[0]
+    o = F_HEADER + 5 * n_rect
+    found = False
+    rho = f[0]
+    for _ in range(n_poly):
+        n = int(f[o])
+        if _in_polygon(x, y, f, o + 2, n):
+            rho = f[o + 1]
+            found = True
+        o += 2 + 2 * n
+    if found:
+        return rho
+    o = F_HEADER + 5 * (n_rect - 1)
+    for _ in range(n_rect):
+        if f[o] <= x < f[o + 1] and f[o + 2] <= y < f[o + 3]:
+            return f[o + 4]
+        o -= 5
+    return rho
+
+
 @njit(cache=True)
 def surface_value(x: float, y: float, f: FieldArrays) -> tuple[float, float, float, float, float]:
     """The surface (c1, c2, c3, k_y, mu_peak) at (x, y) for a packed field.
