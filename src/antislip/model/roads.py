@@ -407,7 +407,7 @@ def hard_field_value(x: float, y: float, f: FieldArrays) -> float:
     return rho
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def surface_value(x: float, y: float, f: FieldArrays) -> tuple[float, float, float, float, float]:
     """The surface (c1, c2, c3, k_y, mu_peak) at (x, y) for a packed field.
 
