@@ -19,6 +19,7 @@ import numpy as np
 from gymnasium import spaces
 
 from antislip import _validate
+from antislip.envs.env_steps import clipped_observation
 from antislip.envs.setup import (
     EnvSetup,
     action_torques,
@@ -120,7 +121,7 @@ class PlantEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def _observation(self) -> np.ndarray:
         hi = self.observation_bound
-        return np.clip(np.nan_to_num(self._obs, nan=0.0), -hi, hi)
+        return clipped_observation(self._obs, hi)
 
 
 __all__ = ["BLOWN_UP_REWARD", "MAX_EPISODE_STEPS", "PlantEnv"]

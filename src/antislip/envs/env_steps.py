@@ -83,6 +83,22 @@ def observe(s: np.ndarray, vd: float, wd: float, variant: int, obs: np.ndarray) 
 
 
 @njit(cache=True)
+def clipped_observation(obs: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """A copy of ``obs`` with NaN as 0 and every entry clipped into ``[-hi, hi]`` (infinities
+    to the bounds): ``np.clip(np.nan_to_num(obs, nan=0.0), -hi, hi)`` in one compiled call."""
+    big = np.finfo(np.float64).max  # where nan_to_num puts an infinity
+    out = np.empty_like(obs)
+    for i in range(obs.shape[0]):
+        x = obs[i]
+        if np.isnan(x):
+            x = 0.0
+        elif np.isinf(x):
+            x = big if x > 0.0 else -big
+        out[i] = min(max(x, -hi[i]), hi[i])
+    return out
+
+
+@njit(cache=True)
 def plant_env_step(
     s: np.ndarray, torques: tuple[float, float], t: float, load: tuple[float, float],
     plant: PlantArgs, faults: np.ndarray,
@@ -212,6 +228,7 @@ def vector_step_serial(robots: Robots, env: EnvArgs) -> None:
 
 
 __all__ = [
+    "clipped_observation",
     "EnvArgs",
     "Robots",
     "TrackArgs",

@@ -205,8 +205,13 @@ def action_torques(
 ) -> tuple[float, float]:
     """The (tau_l, tau_r) [N m] an action asks for: checked (two finite real numbers),
     clipped into ``[-bound, bound]`` and, for a normalised action, scaled by ``tau_max``."""
-    a = np.clip(action_array(action, (2,)), -bound, bound)
     scale = tau_max if normalized else 1.0
+    if type(action) is np.ndarray and action.shape == (2,) and action.dtype.kind == "f":
+        # The common case without the checks' array round trips (the same numbers).
+        a0, a1 = float(action[0]), float(action[1])
+        if math.isfinite(a0) and math.isfinite(a1):
+            return min(max(a0, -bound), bound) * scale, min(max(a1, -bound), bound) * scale
+    a = np.clip(action_array(action, (2,)), -bound, bound)
     return float(a[0] * scale), float(a[1] * scale)
 
 

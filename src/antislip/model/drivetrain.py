@@ -168,7 +168,7 @@ def solve_loads(
         right driving wheel and the passive wheels, then the matrix A of the linear system
         ``A (X, Y) = (X, Y) at the static loads`` (row-major) and the transfer gains
         alpha = h / (2 L), beta = h / (2 b), which the Jacobian reuses
-        (`antislip.model.tyre._rhs`). Where the passive wheels would lift (a ground
+        (`antislip.model.tyre_forces._rhs`). Where the passive wheels would lift (a ground
         force beyond m g a / h forward), they carry nothing and the driving wheels the
         whole weight (and the system returned is the identity with zero gains: the Jacobian
         holds those loads); a driving wheel that would lift carries nothing. The motors cannot
