@@ -46,10 +46,12 @@ docs: $(VENV)/.docs-installed
 bench: $(VENV)/.installed
 	$(BIN)/python bench/bench.py
 	$(BIN)/python bench/critic_kernels.py
+	NUMBA_NUM_THREADS=1 $(BIN)/python bench/step_profile.py --doc docs/performance.md
 	MPLBACKEND=Agg $(BIN)/python bench/closed_loop.py
 	MPLBACKEND=Agg $(BIN)/python bench/suite.py
 	MPLBACKEND=Agg $(BIN)/python bench/longrun.py
 	$(BIN)/python bench/envs.py
+	NUMBA_NUM_THREADS=1 $(BIN)/python bench/gym_step.py
 	MPLBACKEND=Agg $(BIN)/python bench/dask_sweep.py
 
 # numba's disk cache does not notice edits to a kernel's callees in other modules: after

@@ -73,6 +73,7 @@ nav:
       - Gymnasium environments: gymnasium.md
       - Model-free RL against the adaptive critic: model-free.md
       - Studies on Dask: distributed.md
+      - Performance of one step: performance.md
   - API reference:
       - api/index.md
       - Helpers: api/helpers.md
