@@ -75,6 +75,7 @@ nav:
       - Model-free RL against the adaptive critic: model-free.md
       - Studies on Dask: distributed.md
       - Bring your robot, its logs: robot-logs.md
+      - Performance of one step: performance.md
   - API reference:
       - api/index.md
       - Helpers: api/helpers.md

@@ -27,6 +27,7 @@ import numpy as np
 from gymnasium import spaces
 
 from antislip import _validate
+from antislip.envs.env_steps import clipped_observation
 from antislip.envs.setup import (
     EnvSetup,
     action_torques,
@@ -60,8 +61,9 @@ def space_dtype(dtype: Any) -> type[np.floating[Any]]:
 
 def observation_array(obs: np.ndarray, bound: np.ndarray, dtype: type) -> np.ndarray:
     """The float64 observation ``obs`` as the space holds it: nan as 0, clipped into
-    [-bound, bound] in float64, then rounded to ``dtype`` (the bounds are exact in float32)."""
-    return np.clip(np.nan_to_num(obs, nan=0.0), -bound, bound).astype(dtype)
+    [-bound, bound] in float64 (one compiled call), then rounded to ``dtype`` (the bounds are
+    exact in float32)."""
+    return clipped_observation(obs, bound).astype(dtype, copy=False)
 
 
 class PlantEnv(gym.Env[np.ndarray, np.ndarray]):
