@@ -61,7 +61,21 @@ from antislip.control.dhp_settings import (
     base_designs,
     state_size,
 )
+from antislip.control.dhp_slip import (
+    N_PER_WHEEL,
+    N_SLIP_CONFIG,
+    N_SLIP_STATE,
+    Q_FLOOR,
+    Q_KS,
+    Q_WHEEL_MODEL,
+    Q_WS,
+    T_LEFT,
+    W_BETA,
+    W_SOPT,
+    slip_step,
+)
 from antislip.control.networks import N_WEIGHTS, OFF_W2
+from antislip.control.slip_regulator import REFERENCE_SURFACES
 from antislip.control.traction import (
     N_TRACTION_STATE,
     traction_initial_state,
@@ -81,6 +95,7 @@ from antislip.control.weights_file import (
 from antislip.errors import AntislipInputError
 from antislip.io import write_npz
 from antislip.model.params import VehicleParams
+from antislip.model.surfaces import optimal_slip
 from antislip.names import DHP_DEPLOY_CODE
 
 
@@ -108,6 +123,11 @@ def initial_state(settings: DHPSettings, params: VehicleParams, T: float, seed: 
         st[S_BASE : S_BASE + N_TRACTION_STATE] = traction_initial_state(pi.tau_max)
         if settings.base != "none":  # a correction starts at none: the output layer at 0
             st[S_WA + OFF_W2 : S_WA + N_WEIGHTS] = 0.0
+    if settings.wheels == "slip":  # nothing limited before the road is known
+        prior = max(optimal_slip(c.c1, c.c2, c.c3, 0.95) for c in REFERENCE_SURFACES)
+        for i in range(2):
+            st[T_LEFT + i * N_PER_WHEEL + W_SOPT] = prior
+            st[T_LEFT + i * N_PER_WHEEL + W_BETA] = 1.0
     return st
 
 
@@ -183,9 +203,8 @@ class DHPController:
                 raise AntislipInputError(
                     f"this controller reads the wheel encoders: wl={wl}, wr={wr} must be finite"
                 )
-            return deploy_step(
-                self.state, self._cfg, v, omega, v_d, omega_d, wl, wr, learn, self._diag
-            )
+            kernel = slip_step if self.settings.wheels == "slip" else deploy_step
+            return kernel(self.state, self._cfg, v, omega, v_d, omega_d, wl, wr, learn, self._diag)
         tl, tr = dhp_step(self.state, self._cfg, v, omega, v_d, omega_d, learn, self._diag)
         return tl, tr
 
@@ -196,8 +215,10 @@ class DHPController:
 
     @property
     def measures_wheels(self) -> bool:
-        """Whether the controller reads the wheel encoders (deploy with traction control)."""
-        return self.settings.preset == "deploy" and self.settings.base == "traction"
+        """Whether the controller reads the wheel encoders (deploy with traction control, or
+        the slip-aware critic)."""
+        st = self.settings
+        return st.preset == "deploy" and (st.base == "traction" or st.wheels == "slip")
 
     @property
     def utility(self) -> float:
@@ -292,11 +313,12 @@ def check_packed(cfg: np.ndarray, state: np.ndarray, code: int | None = None) ->
     be the one that kernel reads: a kernel reading past the end of its arrays is not an error
     numba catches.
     """
-    deploy = cfg.shape == (N_DEPLOY_CONFIG,)
+    slip = cfg.shape == (N_SLIP_CONFIG,)
+    deploy = cfg.shape == (N_DEPLOY_CONFIG,) or slip
     if not (deploy or cfg.shape == (N_CONFIG,)) or cfg[C_MODEL] not in (MODEL_FIXED, MODEL_RLS):
         raise AntislipInputError(
-            f"DHP controller params: {N_CONFIG} (paper) or {N_DEPLOY_CONFIG} (deploy) packed "
-            "settings needed"
+            f"DHP controller params: {N_CONFIG} (paper), {N_DEPLOY_CONFIG} (deploy) or "
+            f"{N_SLIP_CONFIG} (slip-aware deploy) packed settings needed"
         )
     if code is not None and (code == DHP_DEPLOY_CODE) != deploy:
         want = "deploy" if code == DHP_DEPLOY_CODE else "paper"
@@ -316,8 +338,13 @@ def check_packed(cfg: np.ndarray, state: np.ndarray, code: int | None = None) ->
         base = cfg[P_BASE_PARAMS:]
         if not (base[PI_TAU_MAX] > 0.0 and base[PI_T] > 0.0 and np.all(base[:4] >= 0.0)):
             raise AntislipInputError("DHP controller params: bad deploy baseline gains")
+    if slip:
+        values.update(wheels="slip", wheel_model=bool(cfg[Q_WHEEL_MODEL] != 0.0))
+        values.update(slip_input_scale=float(cfg[Q_KS]), slip_weight=float(cfg[Q_WS]))
+        values["slip_floor"] = float(cfg[Q_FLOOR])
     DHPSettings(copy_period=int(p) if p.is_integer() else p, **values)  # type: ignore[arg-type]
-    check_state(state, "DHP controller state", N_DEPLOY_STATE if deploy else N_STATE)
+    size = N_SLIP_STATE if slip else (N_DEPLOY_STATE if deploy else N_STATE)
+    check_state(state, "DHP controller state", size)
 
 
 def guard_metrics(ctrl: DHPController) -> dict[str, int | None]:

@@ -54,6 +54,29 @@ from antislip.control.dhp_deploy import (
     P_THETA0,
     P_W_BOUND,
 )
+from antislip.control.dhp_slip import (
+    N_SLIP_CONFIG,
+    N_SLIP_STATE,
+    Q_B,
+    Q_BETA_MIN,
+    Q_FLOOR,
+    Q_FREE,
+    Q_J,
+    Q_KS,
+    Q_LOAD,
+    Q_ON,
+    Q_R,
+    Q_REG,
+    Q_SLIP_MIN,
+    Q_STALL,
+    Q_T,
+    Q_TAU_F,
+    Q_TAU_MIN,
+    Q_V_GUARD,
+    Q_WHEEL_MODEL,
+    Q_WS,
+)
+from antislip.control.slip_regulator import SlipRegulatorParams, slip_regulator_packed
 from antislip.control.traction import SlipLimiterParams, traction_packed
 from antislip.control.vehicle_model import N_THETA, nominal_theta
 from antislip.errors import AntislipInputError
@@ -91,6 +114,9 @@ SETTING_RANGES: dict[str, tuple[float, float, bool, str]] = {
     "weight_bound": (0.0, STATE_BOUND_WEIGHTS, False, ""),
     "gain_floor": (0.0, 1.0, False, ""),
     "gain_ceiling": (1.0, 1e3, False, ""),
+    "slip_input_scale": (0.0, 1e3, False, ""),
+    "slip_weight": (0.0, 1e6, False, ""),
+    "slip_floor": (0.0, 1.0, False, ""),
 }
 #: The settings that name a choice, and their allowed values.
 CHOICES: dict[str, tuple[str, ...]] = {
@@ -99,8 +125,13 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "inputs": ("raw", "error"),
     "base": ("none", "pi", "traction"),
     "base_design": ("paper", "tyre"),
+    "wheels": ("blind", "slip"),
 }
 PRESETS = CHOICES["preset"]
+#: The slip-aware kernel's settings (antislip.control.dhp_slip); at their defaults the deploy
+#: preset is the encoder-blind one, and they are left out of ``to_dict`` there, so that every
+#: record written before they existed reads the same.
+SLIP_FIELDS = ("wheels", "wheel_model", "slip_input_scale", "slip_weight", "slip_floor")
 #: The deploy kernel's switches (at their defaults, it computes the paper's step).
 DEPLOY_FIELDS = (
     "inputs", "error_scale_v", "error_scale_omega", "command_scale_v", "command_scale_omega",
@@ -126,7 +157,7 @@ DEPLOY_PRETRAIN_STEPS = 30_000
 #: how big their outputs are): a weights file must agree with the scenario on these.
 STRUCTURAL = (
     "preset", "inputs", "error_scale_v", "error_scale_omega", "command_scale_v",
-    "command_scale_omega", "base", "base_design", "torque_limit",
+    "command_scale_omega", "base", "base_design", "torque_limit", "wheels", "slip_input_scale",
 )  # fmt: skip
 #: The ``deploy`` preset (:meth:`DHPSettings.from_preset`), chosen by the procedure of
 #: docs/studies/adaptive_critic.py on the suite's design plant; docs/adaptive-critic.md.
@@ -142,6 +173,19 @@ DEPLOY_SETTINGS: dict[str, Any] = {
     "torque_penalty": 0.0,
     "normalized": True,
     "weight_bound": 50.0,
+}
+#: What the slip-aware ``deploy`` preset adds on the ``tyre`` plant (docs/adaptive-critic.md,
+#: "The slip-aware critic": each value is set a priori, none by the suite): a slip 0.2 past
+#: its threshold reads as 1 at the networks; a slip 0.1 past it costs in U what a velocity
+#: error of 1 m/s costs (sigma_v / 0.1^2 = 25); the threshold never falls below 0.05, twice
+#: the slip the encoder noise (0.2 rad/s at r = 0.125 m) makes at the slip estimate's 0.5 m/s
+#: guard.
+SLIP_SETTINGS: dict[str, Any] = {
+    "wheels": "slip",
+    "wheel_model": True,
+    "slip_input_scale": 5.0,
+    "slip_weight": 25.0,
+    "slip_floor": 0.05,
 }
 #: Largest copy period (learning steps between critic refreshes, step 8 of Section 3.2).
 MAX_PERIOD = 10**9
@@ -235,6 +279,11 @@ class DHPSettings:
     weight_bound: float = 0.0
     gain_floor: float = 0.0
     gain_ceiling: float = 1.0
+    wheels: str = "blind"
+    wheel_model: bool = False
+    slip_input_scale: float = 0.0
+    slip_weight: float = 0.0
+    slip_floor: float = 0.05
 
     def __post_init__(self) -> None:
         for name, (lo, hi, lo_open, unit) in SETTING_RANGES.items():
@@ -251,13 +300,15 @@ class DHPSettings:
                 raise AntislipInputError(
                     f"{name} = {value!r} is not allowed; allowed: {', '.join(allowed)}"
                 )
-        if not isinstance(self.normalized, bool):
-            raise AntislipInputError(f"normalized = {self.normalized!r} must be true or false")
+        for name in ("normalized", "wheel_model"):
+            if not isinstance(getattr(self, name), bool):
+                raise AntislipInputError(f"{name} = {getattr(self, name)!r} must be true or false")
+        self._check_slip()
         if self.preset == "paper":
             moved = [
                 f.name
                 for f in fields(self)
-                if f.name in DEPLOY_FIELDS and getattr(self, f.name) != f.default
+                if f.name in (*DEPLOY_FIELDS, *SLIP_FIELDS) and getattr(self, f.name) != f.default
             ]
             if moved:
                 raise AntislipInputError(
@@ -265,25 +316,56 @@ class DHPSettings:
                     'keeps it at its default (set preset = "deploy")'
                 )
 
+    def _check_slip(self) -> None:
+        """The slip-aware kernel's settings: only with ``wheels = "slip"``, and that kernel
+        has no baseline, no on-line RLS model and no torque penalty."""
+        if self.wheels == "blind":
+            moved = [n for n in SLIP_FIELDS[1:] if getattr(self, n) != _DEFAULTS[n]]
+            if moved:
+                raise AntislipInputError(
+                    f"{', '.join(moved)}: a setting of the slip-aware critic; it needs "
+                    'wheels = "slip"'
+                )
+            return
+        clash = {"base": "none", "model": "fixed", "torque_penalty": 0.0}
+        bad = [n for n, want in clash.items() if getattr(self, n) != want]
+        if bad:
+            raise AntislipInputError(
+                f'{", ".join(bad)}: the slip-aware critic (wheels = "slip") has no baseline, '
+                'no RLS model and no torque penalty; keep base = "none", model = "fixed", '
+                "torque_penalty = 0"
+            )
+
     @classmethod
     def from_preset(cls, name: str, variant: str = "tyre", **changes: Any) -> DHPSettings:
         """The settings of preset ``name`` for a plant of slip ``variant``, with ``changes``.
 
         ``"paper"`` is ``DHPSettings(**changes)``. ``"deploy"`` is the configuration chosen
-        by the procedure of ``docs/adaptive-critic.md`` (`DEPLOY_SETTINGS`); ``variant``
+        by the procedure of ``docs/adaptive-critic.md`` (`DEPLOY_SETTINGS`) and, on the
+        ``tyre`` plant (the one whose wheels spin), the slip-aware critic's `SLIP_SETTINGS`
+        (unless ``changes`` set ``wheels = "blind"`` or a baseline); ``"deploy-blind"`` is
+        the deploy preset without them (the encoder-blind critic, an ablation). ``variant``
         picks the stored designs a baseline takes if ``changes`` ask for one (``base``): the
         tyre plant's under ``tyre``, the paper plant's under ``paper`` and ``traction``.
         """
-        if name not in PRESETS:
+        if name not in (*PRESETS, "deploy-blind"):
             raise AntislipInputError(
-                f"preset = {name!r} is not allowed; allowed: {', '.join(PRESETS)}"
+                f"preset = {name!r} is not allowed; allowed: {', '.join(PRESETS)}, deploy-blind"
             )
         if name == "paper":
             return cls(**{**changes, "preset": "paper"})
         if variant not in ("paper", "traction", "tyre"):
             raise AntislipInputError(f"variant = {variant!r} is not a slip variant")
         design = {"base_design": "tyre" if variant == "tyre" else "paper"}
-        return cls(**{**DEPLOY_SETTINGS, **design, **changes, "preset": "deploy"})
+        blind = (
+            name == "deploy-blind"
+            or variant != "tyre"
+            or changes.get("wheels", "slip") == "blind"
+            or changes.get("base", "none") != "none"
+            or changes.get("model", "fixed") != "fixed"
+        )
+        slip = {} if blind else SLIP_SETTINGS
+        return cls(**{**DEPLOY_SETTINGS, **slip, **design, **changes, "preset": "deploy"})
 
     def packed(self, vehicle: VehicleParams | None = None, T: float = 0.01) -> np.ndarray:
         """The config vector the kernel of the preset takes.
@@ -293,6 +375,9 @@ class DHPSettings:
         ``vehicle`` (Table 1 by default) at sampling interval ``T`` [s] and the baseline's
         packed parameters last (traction control reads r and b of ``vehicle``).
         """
+        if self.wheels == "slip":
+            return slip_packed(self, deploy_packed(self, self._paper_packed(), vehicle, T),
+                               vehicle, T)  # fmt: skip
         if self.preset == "deploy":
             return deploy_packed(self, self._paper_packed(), vehicle, T)
         return self._paper_packed()
@@ -306,8 +391,12 @@ class DHPSettings:
         return cfg
 
     def to_dict(self) -> dict[str, Any]:
-        """All fields as a plain dict."""
-        return asdict(self)
+        """All fields as a plain dict; the slip-aware critic's only when it is on."""
+        d = asdict(self)
+        if self.wheels == "blind":
+            for name in SLIP_FIELDS:
+                del d[name]
+        return d
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> DHPSettings:
@@ -316,8 +405,13 @@ class DHPSettings:
         return cls(**data)
 
 
+_DEFAULTS = {f.name: f.default for f in fields(DHPSettings)}
+
+
 def state_size(settings: DHPSettings) -> int:
     """Entries of the state vector of the preset's kernel."""
+    if settings.wheels == "slip":
+        return N_SLIP_STATE
     return N_DEPLOY_STATE if settings.preset == "deploy" else N_STATE
 
 
@@ -347,4 +441,37 @@ def deploy_packed(
     pi, limiter = base_designs(settings)
     base = traction_packed(dataclasses.replace(pi, T=T), limiter, vehicle)  # at the loop's T
     cfg[P_BASE_PARAMS : P_BASE_PARAMS + base.shape[0]] = base
+    return cfg
+
+
+#: The slip-aware kernel's fixed figures (docs/adaptive-critic.md): the slip estimate's
+#: low-speed guard [m/s], the least transmission and the torque below which it is taken as
+#: 1 [N m] (under it the force estimate's noise, a few N, is a large fraction).
+SLIP_V_GUARD = 0.5
+BETA_MIN = 0.1
+TAU_MIN = 1.0
+
+
+def slip_packed(
+    settings: DHPSettings, deploy: np.ndarray, vehicle: VehicleParams | None, T: float = 0.01
+) -> np.ndarray:
+    """The slip-aware kernel's config: the deploy kernel's ``deploy``, then its own entries
+    (the robot's wheel figures from ``vehicle``, Table 1 by default) and the slip
+    regulator's reference curves and estimator settings (its designed ones)."""
+    vp = vehicle or VehicleParams()
+    reg = SlipRegulatorParams.for_vehicle(vp)
+    cfg = np.zeros(N_SLIP_CONFIG)
+    cfg[: deploy.shape[0]] = deploy
+    cfg[Q_ON] = 1.0
+    cfg[Q_KS] = settings.slip_input_scale
+    cfg[Q_WS] = settings.slip_weight
+    cfg[Q_FLOOR] = settings.slip_floor
+    cfg[Q_WHEEL_MODEL] = 1.0 if settings.wheel_model else 0.0
+    cfg[Q_J], cfg[Q_R], cfg[Q_B], cfg[Q_LOAD] = reg.inertia, reg.r, reg.b, reg.normal_load
+    cfg[Q_V_GUARD], cfg[Q_TAU_F], cfg[Q_SLIP_MIN] = SLIP_V_GUARD, reg.tau_force, reg.slip_min
+    cfg[Q_STALL], cfg[Q_FREE] = reg.stall_torque, reg.free_speed
+    cfg[Q_BETA_MIN], cfg[Q_TAU_MIN], cfg[Q_T] = BETA_MIN, TAU_MIN, T
+    pi, _ = base_designs(settings)
+    packed = slip_regulator_packed(pi, reg)
+    cfg[Q_REG : Q_REG + packed.shape[0]] = packed
     return cfg

@@ -128,6 +128,54 @@ def design_plant(plant: PlantConfig, variant: str) -> PlantConfig:
     return dataclasses.replace(plant, variant=variant, road=ground)
 
 
+#: The slip-aware critic's pretraining (docs/adaptive-critic.md): stages of (surface, sensor
+#: noise multiplier, share of the steps), each on one surface everywhere, with its own seeded
+#: commands. Fixed a priori from the published surfaces and the noise range the issue asks
+#: for (up to twice the robot's), not from any benchmark scenario: it starts and ends on dry
+#: asphalt (the design plant) and passes through wet asphalt, snow and ice.
+GRIP_STAGES: tuple[tuple[str, float, float], ...] = (
+    ("dry", 1.0, 0.2),
+    ("wet", 1.5, 0.15),
+    ("snow", 2.0, 0.2),
+    ("ice", 1.0, 0.2),
+    ("snow", 0.5, 0.1),
+    ("dry", 2.0, 0.15),
+)
+
+
+def pretrain_grip(
+    controller: DHPController,
+    plant: PlantConfig,
+    steps: int = DEPLOY_PRETRAIN_STEPS,
+    seed: int = 0,
+    faults: Faults = NO_FAULTS,
+    stages: tuple[tuple[str, float, float], ...] = GRIP_STAGES,
+) -> RunResult:
+    """Learn on the excitation curriculum over ``stages`` of ground and noise: stage i runs
+    ``share * steps`` steps on its surface everywhere, with ``faults``' sensor noise times
+    its multiplier (noise seed ``faults.noise_seed + i``) and commands of seed ``seed + i``.
+    ``controller``'s state is advanced in place. Returns the last stage's run, or the first
+    one that did not end ``ok``."""
+    from antislip.model.roads import surface_field
+
+    run: RunResult | None = None
+    for i, (surface, noise, share) in enumerate(stages):
+        n = max(1, round(share * steps))
+        stage_faults = dataclasses.replace(
+            faults,
+            noise_v=faults.noise_v * noise,
+            noise_omega=faults.noise_omega * noise,
+            noise_wheel=faults.noise_wheel * noise,
+            noise_seed=faults.noise_seed + i,
+        )
+        ground = dataclasses.replace(plant, variant="tyre", road=surface_field(surface))
+        run = pretrain(controller, ground, n, seed + i, None, stage_faults)
+        if run.status != "ok":
+            return run
+    assert run is not None
+    return run
+
+
 def pretrained_deploy(
     settings: DHPSettings,
     plant: PlantConfig,
@@ -137,16 +185,22 @@ def pretrained_deploy(
     faults: Faults = NO_FAULTS,
 ) -> tuple[DHPController, RunResult]:
     """A deploy critic with weights from ``seed``, pretrained for ``steps`` on the excitation
-    curriculum (seed ``seed``) on [`design_plant`][], through ``faults``."""
+    curriculum (seed ``seed``) on [`design_plant`][], through ``faults``; the slip-aware
+    critic (``wheels = "slip"``) on the tyre plant over [`GRIP_STAGES`][] instead
+    ([`pretrain_grip`][])."""
     ctrl = DHPController(settings, plant.params, plant.T, seed)
+    if settings.wheels == "slip" and variant == "tyre":
+        return ctrl, pretrain_grip(ctrl, plant, steps, seed, faults)
     return ctrl, pretrain(ctrl, design_plant(plant, variant), steps, seed, None, faults)
 
 
 __all__ = [
     "DEPLOY_PRETRAIN_STEPS",
+    "GRIP_STAGES",
     "Curriculum",
     "design_plant",
     "excitation_commands",
     "pretrain",
+    "pretrain_grip",
     "pretrained_deploy",
 ]

@@ -46,7 +46,7 @@ from antislip.model.roads import surface_field
 
 #: The suite's two pretrained adaptive critics and their columns among the registered
 #: controllers' (:attr:`~antislip.control.registry.ControllerEntry.suite_rank`).
-CRITICS: dict[str, int] = {"dhp-paper": 60, "dhp-deploy": 61}
+CRITICS: dict[str, int] = {"dhp-paper": 60, "dhp-deploy": 61, "dhp-deploy-blind": 62}
 
 
 def suite_controllers() -> tuple[str, ...]:
@@ -170,31 +170,12 @@ def suite_entries(
             entry = _designed_entry(REGISTRY.get(name), designs, pc)
             if entry is not None:
                 out.append(entry)
-        elif name == "dhp-deploy":
-            say("pretraining the deploy adaptive critic (excitation curriculum, tyre plant)")
-            st = DHPSettings.from_preset("deploy", "tyre")
-            noisy = Faults(
-                noise_v=NOISE[0], noise_omega=NOISE[1], noise_wheel=NOISE[2],
-                noise_seed=DEPLOY_NOISE_SEED,
-            )  # fmt: skip
-            ctrl, run = pretrained_deploy(
-                st, pc, "tyre", DEPLOY_PRETRAIN_STEPS, PRETRAIN_SEED, noisy
-            )
-            if run.status != "ok":
-                notes.append(f"dhp-deploy: left out, its pretraining {run.status_text}")
+        elif name in ("dhp-deploy", "dhp-deploy-blind"):
+            critic = _deploy_entry(name, pc, say)
+            if isinstance(critic, str):
+                notes.append(critic)
                 continue
-            out.append(
-                SuiteEntry(
-                    "dhp-deploy",
-                    dhp_controller_spec(ctrl),
-                    "the deploy adaptive critic (error-coordinate inputs, normalised "
-                    "steps, a divergence guard; docs/adaptive-critic.md) after the "
-                    "excitation curriculum "
-                    f"({DEPLOY_PRETRAIN_STEPS} steps, seed {PRETRAIN_SEED}) on the tyre plant, "
-                    "dry asphalt, through the suite's sensor noise; it goes on learning while "
-                    "it drives.",
-                )
-            )
+            out.append(critic)
         elif name == "dhp-paper":
             say("pretraining the adaptive critic (Simulation 1 on the tyre plant)")
             ctrl, run = simulation1(PRETRAIN_SEED, PRETRAIN_STEPS, plant=pc)
@@ -214,6 +195,35 @@ def suite_entries(
                 )
             )
     return out, notes
+
+
+def _deploy_entry(name: str, pc: PlantConfig, say: Callable[[str], None]) -> SuiteEntry | str:
+    """The slip-aware deploy critic (``dhp-deploy``) or the encoder-blind one
+    (``dhp-deploy-blind``, an ablation), pretrained; a note instead if its pretraining failed."""
+    blind = name == "dhp-deploy-blind"
+    st = DHPSettings.from_preset("deploy-blind" if blind else "deploy", "tyre")
+    say(f"pretraining {name} (excitation curriculum, tyre plant)")
+    noisy = Faults(
+        noise_v=NOISE[0], noise_omega=NOISE[1], noise_wheel=NOISE[2], noise_seed=DEPLOY_NOISE_SEED
+    )
+    ctrl, run = pretrained_deploy(st, pc, "tyre", DEPLOY_PRETRAIN_STEPS, PRETRAIN_SEED, noisy)
+    if run.status != "ok":
+        return f"{name}: left out, its pretraining {run.status_text}"
+    how = (
+        "the encoder-blind deploy adaptive critic (error-coordinate inputs, normalised steps, "
+        "a divergence guard), after the excitation curriculum on the tyre plant, dry asphalt"
+        if blind
+        else "the slip-aware deploy adaptive critic (encoders and slip in its inputs, the "
+        "wheels and an on-line transmission estimate in its model, slip beyond an on-line "
+        "optimal-slip estimate in its utility), after the excitation curriculum over dry, "
+        "wet, snowy and icy ground at 0.5-2 times the sensor noise"
+    )
+    return SuiteEntry(
+        name,
+        dhp_controller_spec(ctrl),
+        f"{how} ({DEPLOY_PRETRAIN_STEPS} steps, seed {PRETRAIN_SEED}), through the suite's "
+        "sensor noise (docs/adaptive-critic.md); it goes on learning while it drives.",
+    )
 
 
 def _procedure(name: str, designs: SuiteDesigns) -> str:

@@ -45,6 +45,7 @@ from antislip import _validate
 from antislip.control.baselines import fuzzy_velocity_control, pi_velocity_control
 from antislip.control.dhp import S_WA, S_WV, dhp_step
 from antislip.control.dhp_deploy import deploy_measures_wheels, deploy_step
+from antislip.control.dhp_slip import is_slip_config, slip_step
 from antislip.control.fuzzy import RuleBaseArrays
 from antislip.control.mtte import MTTE_CODE, mtte_velocity_control
 from antislip.control.networks import N_WEIGHTS
@@ -124,6 +125,8 @@ def velocity_command(
     if code == VC_ORACLE:
         return oracle_velocity_control(v, omega, v_d, omega_d, wl, wr, g_l, g_r, state, params)
     if code == VC_DHP_DEPLOY:
+        if is_slip_config(params):  # the slip-aware preset
+            return slip_step(state, params, v, omega, v_d, omega_d, wl, wr, learn, diag)
         return deploy_step(state, params, v, omega, v_d, omega_d, wl, wr, learn, diag)
     if code == VC_MTTE:
         return mtte_velocity_control(v, omega, v_d, omega_d, wl, wr, state, params)
@@ -144,7 +147,7 @@ def measures_wheels(code: int, params: np.ndarray) -> bool:
     if code == VC_MTTE or code == VC_SLIP_REGULATOR:
         return True
     if code == VC_DHP_DEPLOY:
-        return deploy_measures_wheels(params)
+        return deploy_measures_wheels(params) or is_slip_config(params)
     return code == VC_PYTHON and params.shape[0] > 1 and params[1] != 0.0
 
 
