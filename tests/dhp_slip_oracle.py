@@ -27,7 +27,17 @@ from antislip.control.slip_regulator import (
     slip_regulator_packed,
 )
 from antislip.model.params import VehicleParams
-from dhp_oracle import cs_jacobian, mlp
+from dhp_oracle import cs_jacobian
+
+
+def mlp6(w: np.ndarray, r: np.ndarray, gain: float) -> np.ndarray:
+    """The 6-3-2 network of eqs. (24)-(33) with two more inputs: ``w`` is the 4-input
+    network's 23 weights (W1 3x4, B1, W2 2x3, B2) followed by the 3 x 2 hidden weights of
+    inputs 5 and 6. Works on complex arguments."""
+    w1 = np.concatenate([w[0:12].reshape(3, 4), w[23:29].reshape(3, 2)], axis=1)
+    hidden = np.tanh(w1 @ r + w[12:15])
+    net2 = w[15:21].reshape(2, 3) @ hidden + w[21:23]
+    return gain * np.tanh(net2) if gain != 0.0 else net2
 
 
 def cabs(x):  # type: ignore[no-untyped-def]
@@ -37,7 +47,8 @@ def cabs(x):  # type: ignore[no-untyped-def]
 
 @dataclass
 class OracleSlip:
-    """The slip-aware critic, slowly, from given weights and model parameters."""
+    """The slip-aware critic, slowly, from given weights (each network's 23 + 6) and model
+    parameters."""
 
     wa: np.ndarray
     wv: np.ndarray
@@ -70,6 +81,12 @@ class OracleSlip:
             den = SLIP_V_GUARD
         return (ws - vc) / den
 
+    def speed_ratio(self, phi, vc):  # type: ignore[no-untyped-def]
+        """Slip speed over the body's speed at the wheel (its low-speed guard as the slip's)."""
+        c = cabs(vc)
+        den = c if np.real(c) >= SLIP_V_GUARD else SLIP_V_GUARD
+        return (self.vehicle.r * phi - vc) / den
+
     @staticmethod
     def excess(s, thr):  # type: ignore[no-untyped-def]
         if np.real(s) > thr:
@@ -94,6 +111,8 @@ class OracleSlip:
             [
                 st.error_scale_v * (Rd[0] - R[0]),
                 st.error_scale_omega * (Rd[1] - R[1]),
+                st.command_scale_v * Rd[0],
+                st.command_scale_omega * Rd[1],
                 st.slip_input_scale * x[0],
                 st.slip_input_scale * x[1],
             ]
@@ -110,22 +129,25 @@ class OracleSlip:
         w1 = w + th[1, 0] * be[0] * tau[0] + th[1, 1] * be[1] * tau[1] + th[1, 2] * w * v
         return np.array([v1 + th[0, 3], w1 + th[1, 3]])
 
-    def next_slips(self, R, tau, phi):  # type: ignore[no-untyped-def]
-        """Slips at t+1: each wheel rolls with the body and spins with the untransmitted torque."""
+    def next_slips(self, R, tau, phi, ratio=None):  # type: ignore[no-untyped-def]
+        """Slips at t+1: each wheel rolls with the body and spins with the untransmitted torque
+        (``ratio``: the function of (phi, v_c) taken; the slip by default)."""
+        ratio = ratio or self.slip
         R1 = self.body(R, tau)
         vc0, vc1 = self.wheel_speeds_at(R), self.wheel_speeds_at(R1)
         spin = self.T / self.vehicle.wheel_inertia
         be = self.betas()
         out = []
         for i in range(2):
-            phi1 = phi[i] + (vc1[i] - vc0[i]) / self.vehicle.r + spin * (1.0 - be[i]) * tau[i]
-            out.append(self.slip(phi1, vc1[i]))
+            roll = be[i] * (vc1[i] - vc0[i]) / self.vehicle.r  # rolls with the body by beta
+            phi1 = phi[i] + roll + spin * (1.0 - be[i]) * tau[i]
+            out.append(ratio(phi1, vc1[i]))
         return out
 
     def utility(self, R, Rd, tau, phi):  # type: ignore[no-untyped-def]
         st = self.settings
         thr = self.thresholds()
-        s1 = self.next_slips(R, tau, phi)
+        s1 = self.next_slips(R, tau, phi, self.speed_ratio)
         u = st.sigma_v * (R[0] - Rd[0]) ** 2 + st.sigma_omega * (R[1] - Rd[1]) ** 2
         return u + st.slip_weight * sum(self.excess(s1[i], thr[i]) ** 2 for i in range(2))
 
@@ -141,12 +163,12 @@ class OracleSlip:
                 )
                 raw = (td - j * (phi[i] - self.phi_prev[i]) / self.T) / r
                 self.f[i] += self.T / (self.reg.tau_force + self.T) * (raw - self.f[i])
-                self.beta[i] = 1.0
-                if abs(td) > TAU_MIN:
-                    self.beta[i] = min(max(r * self.f[i] / td, BETA_MIN), 1.0)
                 if s * (1.0 if td >= 0.0 else -1.0) > self.reg.slip_min:
                     mu = abs(self.f[i]) / self.reg.normal_load
                     self.sopt[i] = interpolated_optimal_slip(abs(s), mu, self.reg_packed)
+                self.beta[i] = 1.0
+                if abs(td) > TAU_MIN and abs(s) > self.thresholds()[i]:
+                    self.beta[i] = min(max(r * self.f[i] / td, BETA_MIN), 1.0)
             self.phi_prev[i] = phi[i]
         self.started = True
 
@@ -156,11 +178,11 @@ class OracleSlip:
         R, Rd, phi = np.array([v, omega]), np.array([v_d, omega_d]), np.array([wl, wr])
         self.observe(v, omega, phi)
         gain = st.torque_limit
-        tau = mlp(self.wa, self.inputs(R, Rd, phi), gain)
+        tau = mlp6(self.wa, self.inputs(R, Rd, phi), gain)
 
         dR1_dR = cs_jacobian(lambda x: self.body(x, tau), R)
         dR1_dtau = cs_jacobian(lambda x: self.body(R, x), tau)
-        dtau_dR = cs_jacobian(lambda x: mlp(self.wa, self.inputs(x, Rd, phi), gain), R)
+        dtau_dR = cs_jacobian(lambda x: mlp6(self.wa, self.inputs(x, Rd, phi), gain), R)
         dU_dR = cs_jacobian(lambda x: np.atleast_1d(self.utility(x, Rd, tau, phi)), R)[0]
         dU_dtau = cs_jacobian(lambda x: np.atleast_1d(self.utility(R, Rd, x, phi)), tau)[0]
 
@@ -172,20 +194,22 @@ class OracleSlip:
             [
                 st.error_scale_v * (Rd[0] - R1[0]),
                 st.error_scale_omega * (Rd[1] - R1[1]),
+                st.command_scale_v * Rd[0],
+                st.command_scale_omega * Rd[1],
                 st.slip_input_scale * x1[0],
                 st.slip_input_scale * x1[1],
             ]
         )
-        lam_next = mlp(self.wc, c_in, 0.0)
+        lam_next = mlp6(self.wc, c_in, 0.0)
         r_in = self.inputs(R, Rd, phi)
-        lam = mlp(self.wv, r_in, 0.0)
+        lam = mlp6(self.wv, r_in, 0.0)
         target = dU_dR + dU_dtau @ dtau_dR
         target = target + st.gamma * (lam_next @ dR1_dR + lam_next @ dR1_dtau @ dtau_dR)
         dJ_du = dU_dtau + st.gamma * (lam_next @ dR1_dtau)
 
-        du_dwa = cs_jacobian(lambda w: mlp(w, r_in, gain), self.wa)
+        du_dwa = cs_jacobian(lambda w: mlp6(w, r_in, gain), self.wa)
         grad_a = dJ_du @ du_dwa
-        dlam_dwv = cs_jacobian(lambda w: mlp(w, r_in, 0.0), self.wv)
+        dlam_dwv = cs_jacobian(lambda w: mlp6(w, r_in, 0.0), self.wv)
         grad_v = (lam - target) @ dlam_dwv
         alpha, eta = st.alpha, st.eta
         if st.normalized:

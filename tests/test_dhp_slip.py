@@ -17,7 +17,16 @@ from numpy.testing import assert_allclose
 from antislip.control.dhp import S_WA, S_WC, S_WV
 from antislip.control.dhp_controller import DHPController, DHPSettings, check_packed
 from antislip.control.dhp_settings import DEPLOY_SETTINGS
-from antislip.control.dhp_slip import N_SLIP_STATE, T_LEFT, T_RIGHT, W_SOPT
+from antislip.control.dhp_slip import (
+    N_EXTRA,
+    N_SLIP_STATE,
+    T_LEFT,
+    T_RIGHT,
+    T_XA,
+    T_XC,
+    T_XV,
+    W_SOPT,
+)
 from antislip.control.networks import N_WEIGHTS
 from antislip.control.spec import dhp_controller
 from antislip.errors import AntislipInputError
@@ -46,18 +55,28 @@ def _measurements(n: int) -> np.ndarray:
 
 CASES = {
     "the preset": {},
+    "the slip utility": {"slip_weight": 25.0},
     "no wheel model": {"wheel_model": False},
-    "no slip utility, gamma < 1": {"slip_weight": 0.0, "gamma": 0.8},
-    "plain steps, high floor": {"normalized": False, "alpha": 0.05, "slip_floor": 0.2},
+    "no wheel model, slip utility, gamma < 1": {
+        "wheel_model": False,
+        "slip_weight": 25.0,
+        "gamma": 0.8,
+    },
+    "plain steps, high floor": {
+        "normalized": False,
+        "alpha": 0.05,
+        "slip_floor": 0.2,
+        "slip_weight": 25.0,
+    },
 }
 
 
 def _oracle(ctrl: DHPController, settings: DHPSettings) -> OracleSlip:
     st = ctrl.state
     oracle = OracleSlip(
-        st[S_WA : S_WA + N_WEIGHTS].copy(),
-        st[S_WV : S_WV + N_WEIGHTS].copy(),
-        st[S_WC : S_WC + N_WEIGHTS].copy(),
+        np.concatenate([st[S_WA : S_WA + N_WEIGHTS], st[T_XA : T_XA + N_EXTRA]]),
+        np.concatenate([st[S_WV : S_WV + N_WEIGHTS], st[T_XV : T_XV + N_EXTRA]]),
+        np.concatenate([st[S_WC : S_WC + N_WEIGHTS], st[T_XC : T_XC + N_EXTRA]]),
         ctrl.model_parameters,
         settings,
         T,
@@ -77,11 +96,16 @@ def test_step_matches_the_oracle_at_every_step(case: str) -> None:
         tau = ctrl.step(v, w, vd, wd, wl=wl, wr=wr)
         u = oracle.step(v, w, vd, wd, wl, wr)
         beyond += int(np.any(oracle.excess(oracle.slip(wl, v - 0.265 * w), 0.05) != 0.0))
+        st = ctrl.state
         for name, a, b in (
             ("torques", np.array(tau), u),
-            ("action", ctrl.action_weights, oracle.wa),
-            ("verification", ctrl.verification_weights, oracle.wv),
-            ("critic", ctrl.critic_weights, oracle.wc),
+            ("action", np.concatenate([ctrl.action_weights, st[T_XA : T_XA + N_EXTRA]]), oracle.wa),
+            (
+                "verification",
+                np.concatenate([ctrl.verification_weights, st[T_XV : T_XV + N_EXTRA]]),
+                oracle.wv,
+            ),
+            ("critic", np.concatenate([ctrl.critic_weights, st[T_XC : T_XC + N_EXTRA]]), oracle.wc),
         ):
             assert_allclose(a, b, rtol=1e-8, atol=1e-10, err_msg=f"{name} at step {k}")
     assert beyond > 50  # the slip terms were exercised
@@ -90,18 +114,18 @@ def test_step_matches_the_oracle_at_every_step(case: str) -> None:
 
 def test_the_oracle_has_teeth() -> None:
     """An oracle without the wheel model (a plausible slip) drifts from the kernel with it."""
-    settings = DHPSettings.from_preset("deploy", "tyre")
+    settings = DHPSettings.from_preset("deploy", "tyre", slip_weight=25.0)
     ctrl = DHPController(settings, VehicleParams(), T, seed=3)
     oracle = _oracle(ctrl, dataclasses.replace(settings, wheel_model=False))
     for v, w, vd, wd, wl, wr in _measurements(200):
         ctrl.step(v, w, vd, wd, wl=wl, wr=wr)
         oracle.step(v, w, vd, wd, wl, wr)
-    assert np.abs(ctrl.verification_weights - oracle.wv).max() > 1e-6
+    assert np.abs(ctrl.verification_weights - oracle.wv[:N_WEIGHTS]).max() > 1e-6
 
 
 def test_the_preset_reads_the_wheels_on_the_tyre_plant_only() -> None:
     slip = DHPSettings.from_preset("deploy", "tyre")
-    assert (slip.wheels, slip.wheel_model, slip.slip_weight) == ("slip", True, 25.0)
+    assert (slip.wheels, slip.wheel_model, slip.slip_weight) == ("slip", True, 0.0)
     for blind in (
         DHPSettings.from_preset("deploy-blind", "tyre"),
         DHPSettings.from_preset("deploy", "tyre", wheels="blind"),

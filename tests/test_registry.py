@@ -140,5 +140,6 @@ def test_the_built_in_lists_are_the_registry_s() -> None:
     assert REGISTRY.names() == names
     assert [e.name for e in REGISTRY if e.upper_bound] == ["oracle"]
     assert suite_controllers() == (
-        "pi", "fuzzy", "traction", "mtte", "slip-regulator", "dhp-paper", "dhp-deploy", "oracle",
+        "pi", "fuzzy", "traction", "mtte", "slip-regulator", "dhp-paper", "dhp-deploy",
+        "dhp-deploy-blind", "oracle",
     )  # fmt: skip

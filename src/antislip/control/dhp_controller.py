@@ -62,6 +62,7 @@ from antislip.control.dhp_settings import (
     state_size,
 )
 from antislip.control.dhp_slip import (
+    N_EXTRA,
     N_PER_WHEEL,
     N_SLIP_CONFIG,
     N_SLIP_STATE,
@@ -70,6 +71,9 @@ from antislip.control.dhp_slip import (
     Q_WHEEL_MODEL,
     Q_WS,
     T_LEFT,
+    T_XA,
+    T_XC,
+    T_XV,
     W_BETA,
     W_SOPT,
     slip_step,
@@ -128,6 +132,9 @@ def initial_state(settings: DHPSettings, params: VehicleParams, T: float, seed: 
         for i in range(2):
             st[T_LEFT + i * N_PER_WHEEL + W_SOPT] = prior
             st[T_LEFT + i * N_PER_WHEEL + W_BETA] = 1.0
+        st[T_XA : T_XA + N_EXTRA] = rng.uniform(-s, s, N_EXTRA)  # the slip inputs' weights
+        st[T_XV : T_XV + N_EXTRA] = rng.uniform(-s, s, N_EXTRA)
+        st[T_XC : T_XC + N_EXTRA] = st[T_XV : T_XV + N_EXTRA]
     return st
 
 

@@ -174,17 +174,21 @@ DEPLOY_SETTINGS: dict[str, Any] = {
     "normalized": True,
     "weight_bound": 50.0,
 }
+#: The slip utility's weight set a priori (docs/adaptive-critic.md): a slip 0.1 past its
+#: threshold costs in U what a velocity error of 1 m/s costs (sigma_v / 0.1^2 = 25).
+SLIP_WEIGHT_A_PRIORI = 25.0
 #: What the slip-aware ``deploy`` preset adds on the ``tyre`` plant (docs/adaptive-critic.md,
-#: "The slip-aware critic": each value is set a priori, none by the suite): a slip 0.2 past
-#: its threshold reads as 1 at the networks; a slip 0.1 past it costs in U what a velocity
-#: error of 1 m/s costs (sigma_v / 0.1^2 = 25); the threshold never falls below 0.05, twice
-#: the slip the encoder noise (0.2 rad/s at r = 0.125 m) makes at the slip estimate's 0.5 m/s
-#: guard.
+#: "The slip-aware critic"). Set a priori: a slip 0.2 past its threshold reads as 1 at the
+#: networks; the threshold never falls below 0.05, twice the slip the encoder noise
+#: (0.2 rad/s at r = 0.125 m) makes at the slip estimate's 0.5 m/s guard. Chosen by the
+#: design procedure of docs/studies/slip_critic.py (no suite scenario): the wheel model on,
+#: and the slip utility off (``slip_weight = 0``), since at SLIP_WEIGHT_A_PRIORI it scored
+#: worse there (its velocity errors; it spins less).
 SLIP_SETTINGS: dict[str, Any] = {
     "wheels": "slip",
     "wheel_model": True,
     "slip_input_scale": 5.0,
-    "slip_weight": 25.0,
+    "slip_weight": 0.0,
     "slip_floor": 0.05,
 }
 #: Largest copy period (learning steps between critic refreshes, step 8 of Section 3.2).

@@ -17,9 +17,13 @@ scenario:
   it can carry (told the true grip and the loads: not a controller a robot could field);
 * ``dhp-paper``: the paper's adaptive critic after Simulation 1 (10 000 steps, seed 0)
   learned on the suite's plant, learning on while it drives (the paper's Simulation 2);
-* ``dhp-deploy``: the deploy preset (docs/adaptive-critic.md) after 30 000 steps of the
-  excitation curriculum ([`antislip.experiments.curriculum`][], seed 0) on the suite's plant
-  through the suite's sensor noise, learning on.
+* ``dhp-deploy``: the deploy preset, slip-aware on this plant (docs/adaptive-critic.md),
+  after 30 000 steps of the excitation curriculum over the grip stages
+  ([`antislip.experiments.curriculum`][], seed 0) through the suite's sensor noise (times
+  0.5-2), learning on;
+* ``dhp-deploy-blind``: the encoder-blind deploy critic (the deploy preset before the
+  slip-aware one, an ablation), after 30 000 steps of the excitation curriculum on the suite's
+  plant through the suite's sensor noise, learning on.
 """
 
 from __future__ import annotations
@@ -215,8 +219,9 @@ def _deploy_entry(name: str, pc: PlantConfig, say: Callable[[str], None]) -> Sui
         if blind
         else "the slip-aware deploy adaptive critic (encoders and slip in its inputs, the "
         "wheels and an on-line transmission estimate in its model, slip beyond an on-line "
-        "optimal-slip estimate in its utility), after the excitation curriculum over dry, "
-        "wet, snowy and icy ground at 0.5-2 times the sensor noise"
+        "optimal-slip estimate available to its utility, off in the preset), after the "
+        "excitation curriculum on the tyre plant over dry, wet, snowy and icy ground at "
+        "0.5-2 times the sensor noise"
     )
     return SuiteEntry(
         name,
