@@ -69,6 +69,7 @@ nav:
       - Benchmark suite: suite.md
       - The adaptive critic, paper and deploy: adaptive-critic.md
       - The deploy critic's studies: adaptive-critic-study.md
+      - The slip-aware critic's study: slip-critic-study.md
       - Long learning runs: long-runs.md
       - Gymnasium environments: gymnasium.md
       - Model-free RL against the adaptive critic: model-free.md

@@ -186,7 +186,7 @@ def pretrained_deploy(
 ) -> tuple[DHPController, RunResult]:
     """A deploy critic with weights from ``seed``, pretrained for ``steps`` on the excitation
     curriculum (seed ``seed``) on [`design_plant`][], through ``faults``; the slip-aware
-    critic (``wheels = "slip"``) on the tyre plant over [`GRIP_STAGES`][] instead
+    critic (``wheels = "slip"``) on the tyre plant over ``GRIP_STAGES`` instead
     ([`pretrain_grip`][])."""
     ctrl = DHPController(settings, plant.params, plant.T, seed)
     if settings.wheels == "slip" and variant == "tyre":
