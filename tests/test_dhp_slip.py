@@ -163,3 +163,21 @@ def test_packing_state_and_dispatch() -> None:
 def test_settings_the_slip_kernel_does_not_have_are_refused(changes: dict, message: str) -> None:
     with pytest.raises(AntislipInputError, match=message):
         DHPSettings(**{**DEPLOY_SETTINGS, "preset": "deploy", **changes})
+
+
+def test_the_grip_curriculum_covers_low_grip_and_twice_the_noise() -> None:
+    from antislip.experiments.curriculum import GRIP_STAGES, pretrain_grip
+    from antislip.loops.faults import Faults
+    from antislip.model.plant import PlantConfig
+
+    assert abs(sum(share for _, _, share in GRIP_STAGES) - 1.0) < 1e-12
+    assert {"snow", "ice"} <= {surface for surface, _, _ in GRIP_STAGES}
+    assert max(noise for _, noise, _ in GRIP_STAGES) == 2.0
+    settings = DHPSettings.from_preset("deploy", "tyre")
+    ctrl = DHPController(settings, seed=0)
+    noisy = Faults(noise_v=0.01, noise_omega=0.01, noise_wheel=0.2, noise_seed=7)
+    run = pretrain_grip(ctrl, PlantConfig(variant="tyre"), 600, 0, noisy)
+    assert run.status == "ok" and ctrl.steps == 600  # every stage learned
+    quiet = DHPController(settings, seed=0)
+    pretrain_grip(quiet, PlantConfig(variant="tyre"), 600, 0, Faults())
+    assert not np.array_equal(quiet.state, ctrl.state)  # the noise reached the learning
