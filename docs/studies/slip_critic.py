@@ -21,8 +21,9 @@ Each part's procedure was fixed before its results were read:
    slip utility at its a priori weight on top.
 3. ``spread``: the preset from six pretraining seeds (0..5) on the same slip scenarios.
 4. ``scratch``: Simulation 1's commands from fresh weights on held-out seeds (``--scratch``
-   of them, from 0), tyre plant on wet asphalt and snow, blind against slip-aware: success
-   is both RMS errors over steps 3000.. at most 0.02.
+   of them, from 0), tyre plant on wet asphalt and snow, blind against slip-aware, through
+   the batch engine as docs/studies/adaptive_critic.py does: success is status ok and both
+   RMS errors over steps 3000.. at most 0.02.
 
 Run: ``.venv/bin/python docs/studies/slip_critic.py [--seeds 5] [--scratch 20] [--parts ...]``.
 """
@@ -42,8 +43,9 @@ from antislip.app.suite_command import load_suite, write_scenarios
 from antislip.control.dhp_controller import DHPController, DHPSettings
 from antislip.control.dhp_settings import SLIP_WEIGHT_A_PRIORI
 from antislip.control.spec import dhp_controller_spec, traction_controller
+from antislip.experiments.batch import simulation1_batch
 from antislip.experiments.curriculum import GRIP_STAGES, excitation_commands, pretrain_grip
-from antislip.experiments.learning import run_learning, simulation1_commands
+from antislip.experiments.learning import run_learning
 from antislip.experiments.suite import NOISE, SuiteEntry, run_suite
 from antislip.experiments.suite_design import stored_designs, suite_entries, suite_plant
 from antislip.io import write_text
@@ -216,24 +218,15 @@ def spread(seeds: int, folder: Path) -> list[str]:
 
 def scratch(n: int) -> list[str]:
     pc = suite_plant()
-    cmd = simulation1_commands(10_000, pc.T)
     rows = ["| plant | deploy-blind | deploy (slip-aware) |", "|---|---|---|"]
     for surf in ("wet", "snow"):
         plant = dataclasses.replace(pc, road=surface_field(surf))
         cells = []
         for preset in ("deploy-blind", "deploy"):
             s = DHPSettings.from_preset(preset, "tyre")
-            ok = 0
-            for seed in range(n):
-                run = run_learning(DHPController(s, pc.params, pc.T, seed), cmd, plant)
-                if run.status != "ok":
-                    continue
-                e1 = run.series["v"] - run.series["v_d"]
-                e2 = run.series["omega"] - run.series["omega_d"]
-                k = int(np.searchsorted(run.series["time"], 3000 * pc.T))
-                rms = max(np.sqrt(np.mean(e1[k:] ** 2)), np.sqrt(np.mean(e2[k:] ** 2)))
-                ok += int(rms <= 0.02)
-            cells.append(f"{100.0 * ok / n:.0f} % ({ok}/{n})")
+            b = simulation1_batch(np.arange(n), s, 10_000, plant)
+            ok = (b.status == -1) & (b.rms_v_error <= 0.02) & (b.rms_omega_error <= 0.02)
+            cells.append(f"{100.0 * ok.mean():.0f} % ({int(ok.sum())}/{n})")
         rows.append(f"| tyre, {surf} | " + " | ".join(cells) + " |")
         print(rows[-1], flush=True)
     return rows
