@@ -181,3 +181,12 @@ def test_the_grip_curriculum_covers_low_grip_and_twice_the_noise() -> None:
     quiet = DHPController(settings, seed=0)
     pretrain_grip(quiet, PlantConfig(variant="tyre"), 600, 0, Faults())
     assert not np.array_equal(quiet.state, ctrl.state)  # the noise reached the learning
+
+
+def test_a_slip_aware_weights_file_round_trips(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    ctrl = DHPController(DHPSettings.from_preset("deploy", "tyre"), seed=2)
+    for v, w, vd, wd, wl, wr in _measurements(50):
+        ctrl.step(v, w, vd, wd, wl=wl, wr=wr)
+    back = DHPController.load(ctrl.save(tmp_path / "slip.npz"))
+    assert back.settings == ctrl.settings and np.array_equal(back.state, ctrl.state)
+    assert back.state.shape == (N_SLIP_STATE,)

@@ -22,6 +22,7 @@ import numpy as np
 from antislip import _validate
 from antislip.control.dhp import N_STATE, S_COV, S_K
 from antislip.control.dhp_deploy import N_DEPLOY_STATE, S_FROZEN, S_FROZEN_AT
+from antislip.control.dhp_slip import N_SLIP_STATE
 from antislip.control.dhp_settings import DEPLOY_FIELDS, DHPSettings, state_size
 from antislip.control.networks import N_HIDDEN, N_IN, N_OUT
 from antislip.control.vehicle_model import N_THETA
@@ -58,7 +59,8 @@ def check_state(state: object, where: str, size: int = N_STATE) -> np.ndarray:
     Beyond shape and finiteness: every entry at most ``STATE_BOUND`` in magnitude, the step
     counter an integer in [0, 2**53], each RLS covariance block symmetric positive
     semi-definite (the kernel divides by ``forgetting + phi' P phi``, > 0 only then).
-    ``size``: ``N_STATE`` (paper preset) or ``N_DEPLOY_STATE`` (deploy).
+    ``size``: ``N_STATE`` (paper preset), ``N_DEPLOY_STATE`` (deploy) or ``N_SLIP_STATE``
+    (the slip-aware deploy critic).
     """
     arr = _validate.finite_array(where, state)
     if arr.shape != (size,):
@@ -73,7 +75,7 @@ def check_state(state: object, where: str, size: int = N_STATE) -> np.ndarray:
     asym = np.abs(cov - cov.transpose(0, 2, 1)).max()
     if asym > tol or np.linalg.eigvalsh(cov).min() < -tol:
         raise AntislipInputError(f"{where}: a model covariance is not positive semi-definite")
-    if size == N_DEPLOY_STATE:  # the guard's flag and the learning step it tripped at
+    if size in (N_DEPLOY_STATE, N_SLIP_STATE):  # the guard's flag and its learning step
         flag, at = arr[S_FROZEN], arr[S_FROZEN_AT]
         if flag not in (0.0, 1.0) or not (0.0 <= at <= k and at == math.floor(at)):
             raise AntislipInputError(
@@ -158,10 +160,10 @@ def parse_weights(data: bytes, where: object) -> WeightsContent:
                 f"{where}: its {key} entry has shape {arr.shape}, not one value"
             )
     shape = arrays["state"].shape
-    if shape not in ((N_STATE,), (N_DEPLOY_STATE,)):
+    if shape not in ((N_STATE,), (N_DEPLOY_STATE,), (N_SLIP_STATE,)):
         raise AntislipInputError(
-            f"{where}: weights state has shape {shape}; expected ({N_STATE},) or "
-            f"({N_DEPLOY_STATE},)"
+            f"{where}: weights state has shape {shape}; expected ({N_STATE},), "
+            f"({N_DEPLOY_STATE},) or ({N_SLIP_STATE},)"
         )
     if str(arrays["format"]) != WEIGHTS_FORMAT:
         raise AntislipInputError(
