@@ -22,8 +22,8 @@ import numpy as np
 from antislip import _validate
 from antislip.control.dhp import N_STATE, S_COV, S_K
 from antislip.control.dhp_deploy import N_DEPLOY_STATE, S_FROZEN, S_FROZEN_AT
-from antislip.control.dhp_slip import N_SLIP_STATE
 from antislip.control.dhp_settings import DEPLOY_FIELDS, DHPSettings, state_size
+from antislip.control.dhp_slip import N_SLIP_STATE
 from antislip.control.networks import N_HIDDEN, N_IN, N_OUT
 from antislip.control.vehicle_model import N_THETA
 from antislip.errors import AntislipInputError
