@@ -55,7 +55,7 @@ CRITICS: dict[str, int] = {"dhp-paper": 60, "dhp-deploy": 61, "dhp-deploy-blind"
 
 def suite_controllers() -> tuple[str, ...]:
     """The suite's controllers, in table order: every registered one with a suite rank, and
-    the two pretrained critics."""
+    the pretrained critics (`CRITICS`)."""
     ranks = {e.name: e.suite_rank for e in REGISTRY if e.suite_rank is not None}
     ranked = {**ranks, **CRITICS}
     return tuple(sorted(ranked, key=lambda n: ranked[n]))
