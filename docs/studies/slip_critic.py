@@ -19,7 +19,8 @@ Each part's procedure was fixed before its results were read:
    baselines, the encoder-blind critic and one row per change added in turn: encoders in the
    state (slip inputs, nothing else), the wheel model, the curriculum (the preset), and the
    slip utility at its a priori weight on top.
-3. ``spread``: the preset from six pretraining seeds (0..5) on the same slip scenarios.
+3. ``spread``: the preset from six pretraining seeds (0..5) on the same slip scenarios
+   (``spread-dry``: the same for the ``+wheel model`` row, pretrained on dry asphalt only).
 4. ``scratch``: Simulation 1's commands from fresh weights on held-out seeds (``--scratch``
    of them, from 0), tyre plant on wet asphalt and snow, blind against slip-aware, through
    the batch engine as docs/studies/adaptive_critic.py does: success is status ok and both
@@ -194,12 +195,12 @@ def ablation(seeds: int, folder: Path) -> list[str]:
     return _table(res, [e.name for e in entries])
 
 
-def spread(seeds: int, folder: Path) -> list[str]:
+def spread(seeds: int, folder: Path, stages: tuple = GRIP_STAGES) -> list[str]:
     write_scenarios(folder)
     scenarios = load_suite(folder, SLIP_SCENARIOS)
     entries = []
     for p in range(6):
-        ctrl = _pretrained("deploy", {}, GRIP_STAGES, seed=p)
+        ctrl = _pretrained("deploy", {}, stages, seed=p)
         entries.append(SuiteEntry(f"pretraining {p}", dhp_controller_spec(ctrl), "spread"))
     res = run_suite(scenarios, entries, seeds=seeds, examples=False)
     rows = _table(res, [e.name for e in entries])
@@ -256,6 +257,9 @@ def main() -> None:
         text += ["", "## Ablation on the slip scenarios", *ablation(args.seeds, folder)]
     if "spread" in parts:
         text += ["", "## Spread over six pretrainings", *spread(args.seeds, folder)]
+    if "spread-dry" in parts:
+        text += ["", "## Spread over six pretrainings on dry asphalt only (the `+wheel model` row)"]
+        text += spread(args.seeds, folder, DRY_ONLY)
     if "scratch" in parts:
         text += ["", f"## From scratch ({args.scratch} held-out seeds)", "", *scratch(args.scratch)]
     text += ["", f"Ran in {time.time() - t0:.0f} s."]
