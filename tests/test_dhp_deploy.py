@@ -183,7 +183,7 @@ def test_presets() -> None:
 
 
 def test_spec_state_and_packing() -> None:
-    spec = dhp_controller(DHPSettings.from_preset("deploy-blind", "tyre"), seed=0)
+    spec = dhp_controller(DHPSettings.from_preset("deploy", "tyre"), seed=0)
     assert spec.code == DHP_DEPLOY_CODE and spec.state0.shape == (N_DEPLOY_STATE,)
     check_packed(spec.params, spec.state0)
     with pytest.raises(AntislipInputError, match="shape"):
@@ -193,9 +193,7 @@ def test_spec_state_and_packing() -> None:
 
 
 def test_encoders_are_required_with_traction_control() -> None:
-    assert not DHPController(
-        DHPSettings.from_preset("deploy-blind", "tyre"), seed=0
-    ).measures_wheels
+    assert not DHPController(DHPSettings.from_preset("deploy", "tyre"), seed=0).measures_wheels
     ctrl = DHPController(DHPSettings.from_preset("deploy", "tyre", base="traction"), seed=0)
     assert ctrl.measures_wheels
     with pytest.raises(AntislipInputError, match="wheel encoders"):
@@ -206,7 +204,7 @@ def test_encoders_are_required_with_traction_control() -> None:
 
 
 def test_weights_file_round_trip(tmp_path) -> None:  # type: ignore[no-untyped-def]
-    ctrl = DHPController(DHPSettings.from_preset("deploy-blind", "tyre"), seed=5)
+    ctrl = DHPController(DHPSettings.from_preset("deploy", "tyre"), seed=5)
     run_learning(ctrl, _commands(500), PlantConfig(variant="tyre", road=surface_field("dry")))
     path = ctrl.save(tmp_path / "w.npz")
     back = DHPController.load(path)
