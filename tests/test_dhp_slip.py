@@ -87,7 +87,7 @@ def _oracle(ctrl: DHPController, settings: DHPSettings) -> OracleSlip:
 
 @pytest.mark.parametrize("case", list(CASES))
 def test_step_matches_the_oracle_at_every_step(case: str) -> None:
-    settings = DHPSettings.from_preset("deploy", "tyre", **CASES[case])
+    settings = DHPSettings.from_preset("deploy-slip", "tyre", **CASES[case])
     assert settings.wheels == "slip"
     ctrl = DHPController(settings, VehicleParams(), T, seed=3)
     oracle = _oracle(ctrl, settings)
@@ -114,7 +114,7 @@ def test_step_matches_the_oracle_at_every_step(case: str) -> None:
 
 def test_the_oracle_has_teeth() -> None:
     """An oracle without the wheel model (a plausible slip) drifts from the kernel with it."""
-    settings = DHPSettings.from_preset("deploy", "tyre", slip_weight=25.0)
+    settings = DHPSettings.from_preset("deploy-slip", "tyre", slip_weight=25.0)
     ctrl = DHPController(settings, VehicleParams(), T, seed=3)
     oracle = _oracle(ctrl, dataclasses.replace(settings, wheel_model=False))
     for v, w, vd, wd, wl, wr in _measurements(200):
@@ -123,12 +123,12 @@ def test_the_oracle_has_teeth() -> None:
     assert np.abs(ctrl.verification_weights - oracle.wv[:N_WEIGHTS]).max() > 1e-6
 
 
-def test_the_preset_reads_the_wheels_on_the_tyre_plant_only() -> None:
-    slip = DHPSettings.from_preset("deploy", "tyre")
+def test_the_deploy_preset_stays_blind_and_the_slip_aware_one_needs_the_tyre_plant() -> None:
+    slip = DHPSettings.from_preset("deploy-slip", "tyre")
     assert (slip.wheels, slip.wheel_model, slip.slip_weight) == ("slip", True, 0.0)
+    assert DHPSettings.from_preset("deploy", "tyre", wheels="slip") == slip
     for blind in (
-        DHPSettings.from_preset("deploy-blind", "tyre"),
-        DHPSettings.from_preset("deploy", "tyre", wheels="blind"),
+        DHPSettings.from_preset("deploy", "tyre"),
         DHPSettings.from_preset("deploy", "paper"),
         DHPSettings.from_preset("deploy", "traction"),
         DHPSettings.from_preset("deploy", "tyre", base="pi"),
@@ -137,11 +137,16 @@ def test_the_preset_reads_the_wheels_on_the_tyre_plant_only() -> None:
         for name, value in DEPLOY_SETTINGS.items():
             assert getattr(blind, name) == value or name == "base"
         assert "wheels" not in blind.to_dict()  # records written before it read the same
+    for variant in ("paper", "traction"):
+        with pytest.raises(AntislipInputError, match="needs plant.variant = 'tyre'"):
+            DHPSettings.from_preset("deploy-slip", variant)
+    with pytest.raises(AntislipInputError, match="takes no baseline"):
+        DHPSettings.from_preset("deploy-slip", "tyre", base="pi")
     assert DHPSettings.from_dict(slip.to_dict()) == slip
 
 
 def test_packing_state_and_dispatch() -> None:
-    settings = DHPSettings.from_preset("deploy", "tyre")
+    settings = DHPSettings.from_preset("deploy-slip", "tyre")
     spec = dhp_controller(settings, seed=1)
     assert spec.code == DHP_DEPLOY_CODE
     assert spec.state0.shape == (N_SLIP_STATE,)
@@ -173,7 +178,7 @@ def test_the_grip_curriculum_covers_low_grip_and_twice_the_noise() -> None:
     assert abs(sum(share for _, _, share in GRIP_STAGES) - 1.0) < 1e-12
     assert {"snow", "ice"} <= {surface for surface, _, _ in GRIP_STAGES}
     assert max(noise for _, noise, _ in GRIP_STAGES) == 2.0
-    settings = DHPSettings.from_preset("deploy", "tyre")
+    settings = DHPSettings.from_preset("deploy-slip", "tyre")
     ctrl = DHPController(settings, seed=0)
     noisy = Faults(noise_v=0.01, noise_omega=0.01, noise_wheel=0.2, noise_seed=7)
     run = pretrain_grip(ctrl, PlantConfig(variant="tyre"), 600, 0, noisy)
@@ -184,7 +189,7 @@ def test_the_grip_curriculum_covers_low_grip_and_twice_the_noise() -> None:
 
 
 def test_a_slip_aware_weights_file_round_trips(tmp_path) -> None:  # type: ignore[no-untyped-def]
-    ctrl = DHPController(DHPSettings.from_preset("deploy", "tyre"), seed=2)
+    ctrl = DHPController(DHPSettings.from_preset("deploy-slip", "tyre"), seed=2)
     for v, w, vd, wd, wl, wr in _measurements(50):
         ctrl.step(v, w, vd, wd, wl=wl, wr=wr)
     back = DHPController.load(ctrl.save(tmp_path / "slip.npz"))

@@ -173,5 +173,5 @@ def test_the_built_in_lists_are_the_registry_s() -> None:
     assert [e.name for e in REGISTRY if e.upper_bound] == ["oracle"]
     assert suite_controllers() == (
         "pi", "fuzzy", "traction", "mtte", "slip-regulator", "dhp-paper", "dhp-deploy",
-        "dhp-deploy-blind", "oracle",
+        "dhp-deploy-slip", "oracle",
     )  # fmt: skip

@@ -100,7 +100,7 @@ def _traction_utility(cmd: np.ndarray) -> dict[str, float]:
 
 def _score(changes: dict[str, object], cmd: np.ndarray, ref: dict[str, float]) -> list[float]:
     pc = suite_plant()
-    s = DHPSettings.from_preset("deploy-blind", "tyre", **changes)
+    s = DHPSettings.from_preset("deploy", "tyre", **changes)
     ctrl = DHPController(s, pc.params, pc.T, 0)
     if pretrain(ctrl, pc, 30_000, 0, faults=_noise(100)).status != "ok":
         return [np.inf] * len(SURFACES)
@@ -148,7 +148,7 @@ def _deploy_entry(
     name: str, changes: dict[str, object], learn: bool = True, noise_seed: int | None = 100
 ) -> SuiteEntry:
     pc = suite_plant()
-    s = DHPSettings.from_preset("deploy-blind", "tyre", **changes)
+    s = DHPSettings.from_preset("deploy", "tyre", **changes)
     ctrl = DHPController(s, pc.params, pc.T, 0)
     faults = _noise(noise_seed) if noise_seed is not None else Faults()
     run = pretrain(ctrl, pc, 30_000, 0, faults=faults)

@@ -12,14 +12,16 @@ Each part's procedure was fixed before its results were read:
    suite's sensor noise and at twice it, for noise seeds 0, 1, 2. Its score on a surface is
    its mean utility (eq. 22, the velocity errors only) over that of traction control on the
    same commands and noise (the procedure of docs/studies/adaptive_critic.py, with the noise
-   doubled as well); the candidate with the smallest worst score is the preset. Beside each
+   doubled as well); the slip-aware candidate with the smallest worst score is
+   ``deploy-slip``, and the deploy preset is whichever of it and the blind critic scores
+   better (the blind critic did: the preset stayed encoder-blind). Beside each
    score, the share of the time a wheel spins (|slip| > 0.3), which the score does not see.
    None of the suite's scenarios is used.
 2. ``ablation``: the suite's slip scenarios (``--seeds`` seeds, the suite's noise) for the
    baselines, the encoder-blind critic and one row per change added in turn: encoders in the
-   state (slip inputs, nothing else), the wheel model, the curriculum (the preset), and the
+   state (slip inputs, nothing else), the wheel model, the curriculum (``deploy-slip``), and the
    slip utility at its a priori weight on top.
-3. ``spread``: the preset from six pretraining seeds (0..5) on the same slip scenarios
+3. ``spread``: ``deploy-slip`` from six pretraining seeds (0..5) on the same slip scenarios
    (``spread-dry``: the same for the ``+wheel model`` row, pretrained on dry asphalt only).
 4. ``scratch``: Simulation 1's commands from fresh weights on held-out seeds (``--scratch``
    of them, from 0), tyre plant on wet asphalt and snow, blind against slip-aware, through
@@ -92,14 +94,14 @@ def _pretrained(
 
 #: The design grid: name -> (preset, changes, pretraining stages).
 CANDIDATES: dict[str, tuple[str, dict[str, object], tuple]] = {
-    "blind, dry": ("deploy-blind", {}, DRY_ONLY),
-    "blind, curriculum": ("deploy-blind", {}, GRIP_STAGES),
+    "blind, dry": ("deploy", {}, DRY_ONLY),
+    "blind, curriculum": ("deploy", {}, GRIP_STAGES),
 }
 for _wm in (False, True):
     for _ws in (0.0, SLIP_WEIGHT_A_PRIORI):
         for _sn, _st in (("dry", DRY_ONLY), ("curriculum", GRIP_STAGES)):
             CANDIDATES[f"wheel model {'on' if _wm else 'off'}, slip weight {_ws:g}, {_sn}"] = (
-                "deploy",
+                "deploy-slip",
                 {"wheel_model": _wm, "slip_weight": _ws},
                 _st,
             )
@@ -154,10 +156,10 @@ def design() -> list[str]:
 
 
 ABLATION: dict[str, tuple[str, dict[str, object], tuple]] = {
-    "+encoders": ("deploy", {"wheel_model": False}, DRY_ONLY),
-    "+wheel model": ("deploy", {}, DRY_ONLY),
-    "+curriculum (preset)": ("deploy", {}, GRIP_STAGES),
-    "+slip utility": ("deploy", {"slip_weight": SLIP_WEIGHT_A_PRIORI}, GRIP_STAGES),
+    "+encoders": ("deploy-slip", {"wheel_model": False}, DRY_ONLY),
+    "+wheel model": ("deploy-slip", {}, DRY_ONLY),
+    "+curriculum (dhp-deploy-slip)": ("deploy-slip", {}, GRIP_STAGES),
+    "+slip utility": ("deploy-slip", {"slip_weight": SLIP_WEIGHT_A_PRIORI}, GRIP_STAGES),
 }
 
 
@@ -185,7 +187,7 @@ def ablation(seeds: int, folder: Path) -> list[str]:
     write_scenarios(folder)
     scenarios = load_suite(folder, SLIP_SCENARIOS)
     base, _ = suite_entries(
-        stored_designs(), ("pi", "fuzzy", "traction", "mtte", "slip-regulator", "dhp-deploy-blind")
+        stored_designs(), ("pi", "fuzzy", "traction", "mtte", "slip-regulator", "dhp-deploy")
     )
     entries = list(base)
     for name, (preset, changes, stages) in ABLATION.items():
@@ -200,7 +202,7 @@ def spread(seeds: int, folder: Path, stages: tuple = GRIP_STAGES) -> list[str]:
     scenarios = load_suite(folder, SLIP_SCENARIOS)
     entries = []
     for p in range(6):
-        ctrl = _pretrained("deploy", {}, stages, seed=p)
+        ctrl = _pretrained("deploy-slip", {}, stages, seed=p)
         entries.append(SuiteEntry(f"pretraining {p}", dhp_controller_spec(ctrl), "spread"))
     res = run_suite(scenarios, entries, seeds=seeds, examples=False)
     rows = _table(res, [e.name for e in entries])
@@ -219,11 +221,11 @@ def spread(seeds: int, folder: Path, stages: tuple = GRIP_STAGES) -> list[str]:
 
 def scratch(n: int) -> list[str]:
     pc = suite_plant()
-    rows = ["| plant | deploy-blind | deploy (slip-aware) |", "|---|---|---|"]
+    rows = ["| plant | deploy (blind) | deploy-slip (slip-aware) |", "|---|---|---|"]
     for surf in ("wet", "snow"):
         plant = dataclasses.replace(pc, road=surface_field(surf))
         cells = []
-        for preset in ("deploy-blind", "deploy"):
+        for preset in ("deploy", "deploy-slip"):
             s = DHPSettings.from_preset(preset, "tyre")
             b = simulation1_batch(np.arange(n), s, 10_000, plant)
             ok = (b.status == -1) & (b.rms_v_error <= 0.02) & (b.rms_omega_error <= 0.02)

@@ -50,7 +50,13 @@ DHP_CONVS: dict[str, Callable[[str, Any], Any]] = {
 def dhp_settings(table: Table, variant: str) -> DHPSettings:
     """The settings a ``[controller.dhp]`` table describes for a plant of ``variant``."""
     preset = table.get("preset", DHP_CONVS["preset"], "paper")
-    return record(table, DHPSettings, DHPSettings.from_preset(preset, variant), DHP_CONVS)
+    if preset == "deploy" and table.get("wheels", DHP_CONVS["wheels"], "blind") == "slip":
+        # the slip-aware critic: its designed settings are the defaults of the other keys
+        changes = {k: table.get(k, DHP_CONVS[k], None) for k in ("base", "model") if table.has(k)}
+        default = DHPSettings.from_preset("deploy-slip", variant, **changes)
+    else:
+        default = DHPSettings.from_preset(preset, variant)
+    return record(table, DHPSettings, default, DHP_CONVS)
 
 
 def weights_file(

@@ -178,7 +178,7 @@ _DHP = ControllerEntry(
     from_python=dhp_controller_spec,
     learns=True,
     extra_codes=(DHP_DEPLOY_CODE,),
-    suite_rank=None,  # the suite runs two pretrained critics of its own (dhp-paper, dhp-deploy)
+    suite_rank=None,  # the suite runs its own pretrained critics (suite_design.CRITICS)
 )
 _TRACTION = ControllerEntry(
     "traction",

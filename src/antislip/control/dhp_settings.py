@@ -128,6 +128,8 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "wheels": ("blind", "slip"),
 }
 PRESETS = CHOICES["preset"]
+#: The name `DHPSettings.from_preset` takes for the deploy preset with the slip-aware critic.
+SLIP_PRESET = "deploy-slip"
 #: The slip-aware kernel's settings (antislip.control.dhp_slip); at their defaults the deploy
 #: preset is the encoder-blind one, and they are left out of ``to_dict`` there, so that every
 #: record written before they existed reads the same.
@@ -345,30 +347,36 @@ class DHPSettings:
         """The settings of preset ``name`` for a plant of slip ``variant``, with ``changes``.
 
         ``"paper"`` is ``DHPSettings(**changes)``. ``"deploy"`` is the configuration chosen
-        by the procedure of ``docs/adaptive-critic.md`` (`DEPLOY_SETTINGS`) and, on the
-        ``tyre`` plant (the one whose wheels spin), the slip-aware critic's `SLIP_SETTINGS`
-        (unless ``changes`` set ``wheels = "blind"`` or a baseline); ``"deploy-blind"`` is
-        the deploy preset without them (the encoder-blind critic, an ablation). ``variant``
-        picks the stored designs a baseline takes if ``changes`` ask for one (``base``): the
-        tyre plant's under ``tyre``, the paper plant's under ``paper`` and ``traction``.
+        by the procedure of ``docs/adaptive-critic.md`` (`DEPLOY_SETTINGS`): the encoder-blind
+        critic, which that procedure also prefers to every slip-aware candidate.
+        ``"deploy-slip"`` (or ``"deploy"`` with ``wheels = "slip"`` among ``changes``) adds
+        the slip-aware critic's `SLIP_SETTINGS`; it needs the ``tyre`` plant (the one whose
+        wheels spin), the fixed model and no baseline. ``variant`` picks the stored designs a
+        baseline takes if ``changes`` ask for one (``base``): the tyre plant's under ``tyre``,
+        the paper plant's under ``paper`` and ``traction``.
         """
-        if name not in (*PRESETS, "deploy-blind"):
+        if name not in (*PRESETS, SLIP_PRESET):
             raise AntislipInputError(
-                f"preset = {name!r} is not allowed; allowed: {', '.join(PRESETS)}, deploy-blind"
+                f"preset = {name!r} is not allowed; allowed: {', '.join(PRESETS)}, {SLIP_PRESET}"
             )
         if name == "paper":
             return cls(**{**changes, "preset": "paper"})
         if variant not in ("paper", "traction", "tyre"):
             raise AntislipInputError(f"variant = {variant!r} is not a slip variant")
         design = {"base_design": "tyre" if variant == "tyre" else "paper"}
-        blind = (
-            name == "deploy-blind"
-            or variant != "tyre"
-            or changes.get("wheels", "slip") == "blind"
-            or changes.get("base", "none") != "none"
-            or changes.get("model", "fixed") != "fixed"
-        )
-        slip = {} if blind else SLIP_SETTINGS
+        aware = name == SLIP_PRESET or changes.get("wheels", "blind") == "slip"
+        if aware and variant != "tyre":
+            raise AntislipInputError(
+                f"the slip-aware critic (wheels = 'slip') needs plant.variant = 'tyre', "
+                f"not {variant!r}: only there do the wheels spin"
+            )
+        plain = changes.get("base", "none") == "none" and changes.get("model", "fixed") == "fixed"
+        if aware and not plain:
+            raise AntislipInputError(
+                "the slip-aware critic (wheels = 'slip') takes no baseline (base = 'none') "
+                "and the fixed model (model = 'fixed')"
+            )
+        slip = SLIP_SETTINGS if aware else {}
         return cls(**{**DEPLOY_SETTINGS, **slip, **design, **changes, "preset": "deploy"})
 
     def packed(self, vehicle: VehicleParams | None = None, T: float = 0.01) -> np.ndarray:

@@ -1,9 +1,10 @@
 """The slip-aware deploy critic: it reads the wheel encoders, models the wheels, penalises slip.
 
 Beyond the paper, and beyond the encoder-blind deploy kernel
-([`antislip.control.dhp_deploy.deploy_step`][], kept unchanged as the ablation
-``dhp-deploy-blind``). The same three 4-3-2 networks (eqs. 24-33) and DHP updates
-(eqs. 34-37), with three additions (docs/adaptive-critic.md, "The slip-aware critic"):
+([`antislip.control.dhp_deploy.deploy_step`][], unchanged: the deploy preset, the suite's
+``dhp-deploy``); this one is ``deploy-slip``, the suite's ``dhp-deploy-slip``. The same
+three 4-3-2 networks (eqs. 24-33) and DHP updates (eqs. 34-37), with three additions
+(docs/adaptive-critic.md, "The slip-aware critic"):
 
 * **It reads the wheels.** The measured state is R = (v, omega) with the two wheel spin
   speeds phi_dot_l, phi_dot_r (encoders). Each driven wheel's slip ``s_i`` comes from its

@@ -17,13 +17,14 @@ scenario:
   it can carry (told the true grip and the loads: not a controller a robot could field);
 * ``dhp-paper``: the paper's adaptive critic after Simulation 1 (10 000 steps, seed 0)
   learned on the suite's plant, learning on while it drives (the paper's Simulation 2);
-* ``dhp-deploy``: the deploy preset, slip-aware on this plant (docs/adaptive-critic.md),
-  after 30 000 steps of the excitation curriculum over the grip stages
+* ``dhp-deploy``: the deploy preset (encoder-blind; docs/adaptive-critic.md), after 30 000
+  steps of the excitation curriculum on the suite's plant through the suite's sensor noise,
+  learning on;
+* ``dhp-deploy-slip``: the slip-aware deploy critic (encoders and slip in its inputs, the
+  wheels in its model), after 30 000 steps of the curriculum over the grip stages
   ([`antislip.experiments.curriculum`][], seed 0) through the suite's sensor noise (times
-  0.5-2), learning on;
-* ``dhp-deploy-blind``: the encoder-blind deploy critic (the deploy preset before the
-  slip-aware one, an ablation), after 30 000 steps of the excitation curriculum on the suite's
-  plant through the suite's sensor noise, learning on.
+  0.5-2), learning on. Its own design procedure did not prefer it to the blind critic, so it
+  is a row beside the preset, not the preset.
 """
 
 from __future__ import annotations
@@ -50,7 +51,7 @@ from antislip.model.roads import surface_field
 
 #: The suite's two pretrained adaptive critics and their columns among the registered
 #: controllers' (:attr:`~antislip.control.registry.ControllerEntry.suite_rank`).
-CRITICS: dict[str, int] = {"dhp-paper": 60, "dhp-deploy": 61, "dhp-deploy-blind": 62}
+CRITICS: dict[str, int] = {"dhp-paper": 60, "dhp-deploy": 61, "dhp-deploy-slip": 62}
 
 
 def suite_controllers() -> tuple[str, ...]:
@@ -174,7 +175,7 @@ def suite_entries(
             entry = _designed_entry(REGISTRY.get(name), designs, pc)
             if entry is not None:
                 out.append(entry)
-        elif name in ("dhp-deploy", "dhp-deploy-blind"):
+        elif name in ("dhp-deploy", "dhp-deploy-slip"):
             critic = _deploy_entry(name, pc, say)
             if isinstance(critic, str):
                 notes.append(critic)
@@ -202,10 +203,10 @@ def suite_entries(
 
 
 def _deploy_entry(name: str, pc: PlantConfig, say: Callable[[str], None]) -> SuiteEntry | str:
-    """The slip-aware deploy critic (``dhp-deploy``) or the encoder-blind one
-    (``dhp-deploy-blind``, an ablation), pretrained; a note instead if its pretraining failed."""
-    blind = name == "dhp-deploy-blind"
-    st = DHPSettings.from_preset("deploy-blind" if blind else "deploy", "tyre")
+    """The deploy critic (``dhp-deploy``, encoder-blind) or the slip-aware one
+    (``dhp-deploy-slip``), pretrained; a note instead if its pretraining failed."""
+    blind = name == "dhp-deploy"
+    st = DHPSettings.from_preset("deploy" if blind else "deploy-slip", "tyre")
     say(f"pretraining {name} (excitation curriculum, tyre plant)")
     noisy = Faults(
         noise_v=NOISE[0], noise_omega=NOISE[1], noise_wheel=NOISE[2], noise_seed=DEPLOY_NOISE_SEED
