@@ -45,6 +45,7 @@ docs: $(VENV)/.docs-installed
 
 bench: $(VENV)/.installed
 	$(BIN)/python bench/bench.py
+	MPLBACKEND=Agg $(BIN)/python bench/first_run.py
 	$(BIN)/python bench/critic_kernels.py
 	MPLBACKEND=Agg $(BIN)/python bench/closed_loop.py
 	MPLBACKEND=Agg $(BIN)/python bench/suite.py

@@ -15,6 +15,7 @@ import pytest
 
 from antislip.app import cli, flags
 from antislip.app import run_kinds as runner
+from antislip.app.commands import COMMANDS as COMMAND_HELP
 from antislip.app.resolve import load_scenario
 from antislip.app.schema import KINDS, LearnSpec, SimulateSpec
 from antislip.app.toml_writer import dumps_toml
@@ -213,3 +214,25 @@ def test_the_command_line_draws_with_agg(tmp_path: Path) -> None:
     )
     assert _python(code).lower() == "agg"
     assert (tmp_path / "path.png").read_bytes()[:4] == b"\x89PNG"
+
+
+# --- start-up: `antislip --help` loads no kernel ------------------------------------------
+def test_the_top_level_help_imports_no_numba() -> None:
+    """``antislip --help`` answers from the commands' names and help lines alone: numba (and
+    numpy, matplotlib, scipy) load only once a command is named."""
+    code = (
+        "import sys; from antislip.app import cli\n"
+        "try:\n    cli.main(['--help'])\nexcept SystemExit as exc:\n    assert not exc.code\n"
+        "print(sorted(m for m in ('numba', 'numpy', 'matplotlib', 'scipy') if m in sys.modules))"
+    )
+    assert _python(code) == "[]"
+
+
+def test_the_top_level_help_is_that_of_the_full_parser(capsys: pytest.CaptureFixture[str]) -> None:
+    """The light parser of ``antislip --help`` lists the commands the full parser builds, with
+    the same help lines (antislip.app.commands is their one source)."""
+    code, out, _ = _main(["--help"], capsys)
+    assert code == 0 and out == cli.build_parser().format_help()
+    assert list(_subparsers()) == list(COMMAND_HELP)
+    code, out, err = _main([], capsys)
+    assert code == 2 and out == "" and err.endswith("antislip: error: a command is required\n")

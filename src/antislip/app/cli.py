@@ -309,23 +309,30 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _main(argv: Sequence[str] | None) -> int:
     if list(sys.argv[1:] if argv is None else argv) == ["--version"]:
-        # at once: the parser loads most of the package (numba, numpy) for its defaults
+        # at once: a command's flags load most of the package (numba, numpy) for their defaults
         from antislip._version import __version__
 
         print(f"antislip {__version__}")
         return EXIT_OK
+    words = list(sys.argv[1:] if argv is None else argv)
     try:
-        from antislip.app.flags import build_parser, join_negative_lists
+        from antislip.app.commands import commands_parser, named_command
 
-        parser = build_parser()
-        _add_track_long_run_args(parser)
+        if named_command(words) is None:  # `antislip --help`: no command's flags, no numba
+            parser: argparse.ArgumentParser = commands_parser()
+        else:
+            from antislip.app.flags import build_parser, join_negative_lists
+
+            parser = build_parser()
+            _add_track_long_run_args(parser)
+            words = join_negative_lists(words)
     except Terminated:
         print("antislip: terminated", file=sys.stderr)
         return EXIT_TERMINATED
     except KeyboardInterrupt:
         print("antislip: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
-    args = parser.parse_args(join_negative_lists(sys.argv[1:] if argv is None else argv))
+    args = parser.parse_args(words)
     if args.command is None:
         parser.print_usage(sys.stderr)
         print(f"{parser.prog}: error: a command is required", file=sys.stderr)
@@ -334,6 +341,10 @@ def _main(argv: Sequence[str] | None) -> int:
         import warnings
 
         _use_agg_backend()
+        if not getattr(args, "write_scenarios", None):  # every other command runs the kernels
+            from antislip.app.first_run import announce_compiling
+
+            announce_compiling(quiet=getattr(args, "quiet", False))
         # Warnings are held until the command ends: shown after a run that finished, dropped
         # when it ends in an error, whose one line would otherwise come after them.
         with warnings.catch_warnings(record=True) as held:

@@ -14,7 +14,7 @@ import argparse
 from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
-from antislip._version import __version__
+from antislip.app.commands import COMMANDS, top_parser
 from antislip.app.exits import EXIT_DIVERGED, EXIT_USAGE
 from antislip.app.long_runs import add_long_run_args
 from antislip.app.schema import (
@@ -37,13 +37,6 @@ from antislip.model.plant import PlantConfig
 
 #: The example scenario ``antislip run --help`` names (a test checks that it exists).
 RUN_EXAMPLE = "examples/sim1_learning.toml"
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse that reports errors in one line with exit code 2."""
-
-    def error(self, message: str) -> None:  # type: ignore[override]
-        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
 
 
 def _float_pair(text: str) -> tuple[float, float]:
@@ -206,9 +199,7 @@ def _out_help(kind: str) -> str:
 
 
 def _add_simulate(sub: Any) -> None:
-    sim = sub.add_parser(
-        "simulate", help="drive the robot open loop and plot its path over the zone map"
-    )
+    sim = sub.add_parser("simulate", help=COMMANDS["simulate"])
     _add_plant_args(sim, "simulate", "--seed")
     add_key_flags(sim, "simulate", keyed_record("simulate"))
     sim.add_argument("--out", help=_out_help("simulate"))
@@ -216,7 +207,7 @@ def _add_simulate(sub: Any) -> None:
 
 
 def _add_learn(sub: Any) -> None:
-    lrn = sub.add_parser("learn", help="Simulation 1: the adaptive critic learns from scratch")
+    lrn = sub.add_parser("learn", help=COMMANDS["learn"])
     lrn.add_argument(
         "--seed", type=int, help=f"seed of the initial weights ({_default(Scenario, 'seed')})"
     )
@@ -260,9 +251,7 @@ def _controller_help() -> str:
 
 
 def _add_track(sub: Any) -> None:
-    trk = sub.add_parser(
-        "track", help="Simulation 2: track the left-turn path with a velocity controller"
-    )
+    trk = sub.add_parser("track", help=COMMANDS["track"])
     trk.add_argument("--controller", choices=REGISTRY.names(), help=_controller_help())
     trk.add_argument("--weights", metavar="FILE", help="DHP start weights (from 'antislip learn')")
     trk.add_argument("--preset", help=PRESET_HELP)
@@ -285,7 +274,7 @@ def _add_track(sub: Any) -> None:
 
 
 def _add_reproduce(sub: Any) -> None:
-    rep = sub.add_parser("reproduce", help="Simulations 1-3 of the paper, figures and REPORT.md")
+    rep = sub.add_parser("reproduce", help=COMMANDS["reproduce"])
     rep.add_argument("--out", help=_out_help("reproduce"))
     rep.add_argument("--seed", type=int, help=f"Simulation 1 seed ({_default(Scenario, 'seed')})")
     add_key_flags(rep, "reproduce", keyed_record("reproduce"))
@@ -296,9 +285,7 @@ def _add_reproduce(sub: Any) -> None:
 
 
 def _add_montecarlo(sub: Any) -> None:
-    mc = sub.add_parser(
-        "montecarlo", help="Simulation 1 over many seeds or Simulation 2 over random roads"
-    )
+    mc = sub.add_parser("montecarlo", help=COMMANDS["montecarlo"])
 
     mc.add_argument(
         "--seed", type=int, help=f"first seed / road seed ({_default(Scenario, 'seed')})"
@@ -314,9 +301,7 @@ def _add_suite(sub: Any) -> None:
     from antislip.app.suite_command import SCENARIO_NAMES
     from antislip.experiments.suite_design import suite_controllers
 
-    st = sub.add_parser(
-        "suite", help="the benchmark suite: scenarios where slip matters x controllers x seeds"
-    )
+    st = sub.add_parser("suite", help=COMMANDS["suite"])
     st.add_argument("--out", help="output folder (suite)")
     st.add_argument(
         "--controllers", help=f"comma-separated, from {','.join(suite_controllers())} (all)"
@@ -363,12 +348,7 @@ def build_parser() -> argparse.ArgumentParser:
     Every scenario flag defaults to ``None`` (not given); its help text shows the default the
     scenario takes from the records.
     """
-    parser = _Parser(
-        prog="antislip",
-        description="adaptive critic (DHP) anti-slip velocity control of a wheeled robot.",
-    )
-    parser.add_argument("--version", action="version", version=f"antislip {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    parser, sub = top_parser()  # the commands' help lines: antislip.app.commands
     _add_simulate(sub)
     _add_learn(sub)
     _add_track(sub)
@@ -376,7 +356,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_montecarlo(sub)
     _add_suite(sub)
     add_sweep_parser(sub)
-    run = sub.add_parser("run", help="run a scenario file (TOML; see README, 'Scenario files')")
+    run = sub.add_parser("run", help=COMMANDS["run"])
     run.add_argument("file", metavar="FILE", help=f"the scenario file, e.g. {RUN_EXAMPLE}")
     run.add_argument(
         "--set", action="append", metavar="KEY.PATH=VALUE",

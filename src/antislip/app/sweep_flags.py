@@ -31,9 +31,9 @@ def add_dask_arg(p: argparse.ArgumentParser, threads: str) -> None:
 
 def add_sweep_parser(sub: Any) -> None:
     """The ``sweep`` command's parser, on the subparsers ``sub``."""
-    sw = sub.add_parser(
-        "sweep", help="a grid over scenario keys (learn or track), here or on a Dask cluster"
-    )
+    from antislip.app.commands import COMMANDS
+
+    sw = sub.add_parser("sweep", help=COMMANDS["sweep"])
     sw.add_argument(
         "--grid", action="append", metavar="KEY.PATH=V1,V2|A:B",
         help="a scenario key and its values, e.g. controller.dhp.alpha=0.005,0.01 or "
