@@ -16,6 +16,11 @@ loaded from numba's cache) before any timing:
    runner (one thread) and on a 1-worker cluster; (cluster - local) / chunks is what a
    chunk costs on Dask beyond its own runs (submission, scheduling, the rows coming back;
    the chunk file is written on both).
+
+The machine's load says how far the ratio can be trusted: on a machine whose other programs
+keep both cores busy, two workers cannot run twice as fast as one. So the 1-minute load
+average is printed at the start (before any work) and, sampled once a second, while each
+scaling sweep runs (its mean and highest value; this script's own workers add up to 1 or 2).
 """
 
 from __future__ import annotations
@@ -25,7 +30,10 @@ import os
 import statistics
 import sys
 import tempfile
+import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -42,6 +50,30 @@ from antislip.experiments.sweep import SweepPlan, parse_grid, run_sweep  # noqa:
 def _plan(chunks: int, per_chunk: int, steps: int) -> SweepPlan:
     grid = parse_grid([f"seed=0:{chunks * per_chunk}"])
     return plan_points(grid, sets={"learn.steps": steps}, chunk=per_chunk)
+
+
+@contextmanager
+def _load_during(label: str) -> Iterator[None]:
+    """Sample the 1-minute load average once a second while the block runs; print it after."""
+    samples: list[float] = []
+    stop = threading.Event()
+
+    def sample() -> None:
+        while not stop.wait(1.0):
+            samples.append(os.getloadavg()[0])
+
+    thread = threading.Thread(target=sample, daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        thread.join()
+        if samples:
+            print(
+                f"   load average during {label}: mean {statistics.mean(samples):.2f}, "
+                f"highest {max(samples):.2f} ({len(samples)} samples)"
+            )
 
 
 def _timed(plan: SweepPlan, runner: LocalRunner | DaskRunner, repeats: int) -> float:
@@ -82,18 +114,19 @@ def main(argv: list[str] | None = None) -> int:
         f"\n1. scaling: {args.chunks} chunks x {args.runs_per_chunk} Simulation-1 runs x "
         f"{args.steps} steps = {steps:.3g} steps, one numba thread a worker"
     )
-    local = _timed(plan, LocalRunner(1), args.repeats)
+    with _load_during("the local runner"):
+        local = _timed(plan, LocalRunner(1), args.repeats)
     print(f"   local runner, 1 thread: {local:7.2f} s ({steps / local:,.0f} steps/s)")
     walls = {}
     for n in (1, 2):
         runner, started, warmed = _cluster(n)
-        with runner:
+        with runner, _load_during(f"local:{n}"):
             walls[n] = _timed(plan, runner, args.repeats)
         print(
             f"   local:{n}: {walls[n]:7.2f} s ({steps / walls[n]:,.0f} steps/s); cluster start "
             f"{started:.1f} s, warm-up {warmed:.1f} s (not counted)"
         )
-    print(f"   ratio 1 worker / 2 workers: {walls[1] / walls[2]:.2f}")
+    print(f"   ratio 1 worker / 2 workers: {walls[1] / walls[2]:.2f} (2.00 at most on 2 cores)")
     tiny = _plan(args.tiny, 1, 10)
     print(f"\n2. per-chunk overhead: {args.tiny} chunks of one 10-step run")
     here = _timed(tiny, LocalRunner(1), args.repeats)
