@@ -44,6 +44,11 @@ def loads(p: VehicleParams) -> tuple[float, float]:
     return weight - n_rear, 0.5 * n_rear
 
 
+def _clip(x: float, low: float, high: float) -> float:
+    """``np.clip`` of one number (min(max(x, low), high), as numpy computes it)."""
+    return min(max(x, low), high)
+
+
 def current(tau: float, phi_dot: float, p: VehicleParams) -> float:
     """Motor current [A] a current-controlled drive sets for the wheel torque command ``tau``.
 
@@ -51,11 +56,11 @@ def current(tau: float, phi_dot: float, p: VehicleParams) -> float:
     supply voltage can push through the winding against the back-EMF.
     """
     want = tau / (p.gear_ratio * p.gear_efficiency * p.motor_torque_constant)
-    want = float(np.clip(want, -p.current_limit, p.current_limit))
+    want = _clip(want, -p.current_limit, p.current_limit)
     emf = p.motor_torque_constant * p.gear_ratio * phi_dot
     top = (p.supply_voltage - emf) / p.motor_resistance
     bottom = (-p.supply_voltage - emf) / p.motor_resistance
-    return float(np.clip(want, bottom, top))
+    return _clip(want, bottom, top)
 
 
 def motor(tau: float, phi_dot: float, p: VehicleParams) -> float:
@@ -66,7 +71,7 @@ def motor(tau: float, phi_dot: float, p: VehicleParams) -> float:
     """
     i = current(tau, phi_dot, p)
     shaft = p.motor_torque_constant * i * p.gear_ratio
-    q = float(np.clip(np.sign(i) * p.r * phi_dot / 0.01, -1.0, 1.0))
+    q = _clip(float(np.sign(i)) * p.r * phi_dot / 0.01, -1.0, 1.0)
     return shaft * p.gear_efficiency**q
 
 
@@ -107,9 +112,10 @@ def transferred_loads(
     lhs = np.zeros((3, 3))
     lhs[0] = 1.0
     for j, (pt, u) in enumerate(zip(pts, (ul, ur, uf), strict=True)):
-        moment = np.cross(pt, np.array([u[0], u[1], 1.0]))
-        lhs[1, j] = moment[0]
-        lhs[2, j] = moment[1]
+        # the x and y components of the moment pt x (u_x, u_y, 1), written out (np.cross
+        # does the same products and differences, with far more overhead per call)
+        lhs[1, j] = pt[1] - pt[2] * u[1]
+        lhs[2, j] = pt[2] * u[0] - pt[0]
     loads3 = np.linalg.solve(lhs, np.array([p.m * GRAVITY, 0.0, 0.0]))
     if loads3[2] < 0.0:  # the passive wheels lift: weight and roll balance on two wheels
         two = np.array([[1.0, 1.0], lhs[1, :2]])
