@@ -28,8 +28,11 @@ lint: $(VENV)/.dev-installed
 typecheck: $(VENV)/.dev-installed
 	$(BIN)/mypy
 
+# One pytest worker a core (pytest-xdist), each test file on one worker (its module-level
+# fixtures computed once); the 25 slowest tests listed at the end.
+PYTEST_WORKERS ?= auto
 pytest: $(VENV)/.dev-installed
-	MPLBACKEND=Agg $(BIN)/pytest
+	MPLBACKEND=Agg $(BIN)/pytest -n $(PYTEST_WORKERS) --dist loadfile --durations=25
 
 test: lint typecheck pytest
 
@@ -43,7 +46,7 @@ docs: $(VENV)/.docs-installed
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --site-dir site
 	$(BIN)/python docs/check_site.py site
 
-bench: $(VENV)/.installed
+bench: $(VENV)/.installed $(VENV)/.dev-installed
 	$(BIN)/python bench/bench.py
 	MPLBACKEND=Agg $(BIN)/python bench/first_run.py
 	$(BIN)/python bench/critic_kernels.py
@@ -52,6 +55,7 @@ bench: $(VENV)/.installed
 	MPLBACKEND=Agg $(BIN)/python bench/longrun.py
 	$(BIN)/python bench/envs.py
 	MPLBACKEND=Agg $(BIN)/python bench/dask_sweep.py
+	$(BIN)/python bench/pytest_pace.py  # make test's pytest, timed (informational)
 
 # numba's disk cache does not notice edits to a kernel's callees in other modules: after
 # changing a kernel, drop it.

@@ -30,16 +30,14 @@ import os
 import statistics
 import sys
 import tempfile
-import threading
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 from bench import machine_report  # noqa: E402
+from loadavg import load_during  # noqa: E402
 
 from antislip.app.sweep_command import plan_points  # noqa: E402
 from antislip.experiments.chunks import STORE_NAME  # noqa: E402
@@ -50,30 +48,6 @@ from antislip.experiments.sweep import SweepPlan, parse_grid, run_sweep  # noqa:
 def _plan(chunks: int, per_chunk: int, steps: int) -> SweepPlan:
     grid = parse_grid([f"seed=0:{chunks * per_chunk}"])
     return plan_points(grid, sets={"learn.steps": steps}, chunk=per_chunk)
-
-
-@contextmanager
-def _load_during(label: str) -> Iterator[None]:
-    """Sample the 1-minute load average once a second while the block runs; print it after."""
-    samples: list[float] = []
-    stop = threading.Event()
-
-    def sample() -> None:
-        while not stop.wait(1.0):
-            samples.append(os.getloadavg()[0])
-
-    thread = threading.Thread(target=sample, daemon=True)
-    thread.start()
-    try:
-        yield
-    finally:
-        stop.set()
-        thread.join()
-        if samples:
-            print(
-                f"   load average during {label}: mean {statistics.mean(samples):.2f}, "
-                f"highest {max(samples):.2f} ({len(samples)} samples)"
-            )
 
 
 def _timed(plan: SweepPlan, runner: LocalRunner | DaskRunner, repeats: int) -> float:
@@ -114,13 +88,13 @@ def main(argv: list[str] | None = None) -> int:
         f"\n1. scaling: {args.chunks} chunks x {args.runs_per_chunk} Simulation-1 runs x "
         f"{args.steps} steps = {steps:.3g} steps, one numba thread a worker"
     )
-    with _load_during("the local runner"):
+    with load_during("the local runner"):
         local = _timed(plan, LocalRunner(1), args.repeats)
     print(f"   local runner, 1 thread: {local:7.2f} s ({steps / local:,.0f} steps/s)")
     walls = {}
     for n in (1, 2):
         runner, started, warmed = _cluster(n)
-        with runner, _load_during(f"local:{n}"):
+        with runner, load_during(f"local:{n}"):
             walls[n] = _timed(plan, runner, args.repeats)
         print(
             f"   local:{n}: {walls[n]:7.2f} s ({steps / walls[n]:,.0f} steps/s); cluster start "
