@@ -29,10 +29,12 @@ typecheck: $(VENV)/.dev-installed
 	$(BIN)/mypy
 
 # One pytest worker a core (pytest-xdist), each test file on one worker (its module-level
-# fixtures computed once); the 25 slowest tests listed at the end.
+# fixtures computed once), the files in the order tests/conftest.py gives them (those with a
+# slow test first, so that no long file starts last); the 25 slowest tests listed at the end.
 PYTEST_WORKERS ?= auto
 pytest: $(VENV)/.dev-installed
-	MPLBACKEND=Agg $(BIN)/pytest -n $(PYTEST_WORKERS) --dist loadfile --durations=25
+	MPLBACKEND=Agg $(BIN)/pytest -n $(PYTEST_WORKERS) --dist loadfile --no-loadscope-reorder \
+		--durations=25
 
 test: lint typecheck pytest
 

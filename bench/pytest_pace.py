@@ -36,7 +36,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     cmd = [sys.executable, "-m", "pytest", "-q", f"--durations={args.slowest}"]
     if args.workers != "0":
-        cmd += ["-n", args.workers, "--dist", "loadfile"]
+        cmd += ["-n", args.workers, "--dist", "loadfile", "--no-loadscope-reorder"]
     cmd += args.pytest_args
     print(f"cpus: {os.cpu_count()}; load average (1, 5, 15 min) before: {os.getloadavg()}")
     print("running: " + " ".join(cmd[1:]))

@@ -76,6 +76,7 @@ def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
     )
 
 
+@pytest.mark.slow
 def test_learn_and_track_take_the_deploy_preset(tmp_path: Path) -> None:
     out = _cli("learn", "--preset", "deploy", "--steps", "2000", "--out", "w", cwd=tmp_path)
     assert out.returncode == 0, out.stderr

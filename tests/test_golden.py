@@ -21,6 +21,10 @@ from golden.make_golden import DATA, cases, kept_files, run_case
 WALL_CLOCK = {"seconds"}
 
 
+#: The cases over 10 s on an idle 2-core machine (the slow mark shows their cost).
+SLOW_CASES = ("reproduce",)
+
+
 def _without_wall_clock(obj: Any) -> Any:
     if isinstance(obj, dict):
         return {k: _without_wall_clock(v) for k, v in obj.items() if k not in WALL_CLOCK}
@@ -40,7 +44,10 @@ def _assert_same_npz(new: Path, old: Path) -> None:
                 raise AssertionError(f"{new.name}[{key}] differs (max |diff| {diff:g})")
 
 
-@pytest.mark.parametrize("name", sorted(cases()))
+@pytest.mark.parametrize(
+    "name",
+    [pytest.param(n, marks=pytest.mark.slow) if n in SLOW_CASES else n for n in sorted(cases())],
+)
 def test_golden_case(name: str, tmp_path: Path) -> None:
     out = run_case(name, tmp_path)
     golden = DATA / name

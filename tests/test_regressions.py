@@ -118,6 +118,7 @@ def test_sparse_weight_logs_are_not_called_settled_at_once() -> None:
     assert weights_settled_step(steps, w) == 2000
 
 
+@pytest.mark.slow
 def test_a_reused_folder_keeps_nothing_from_the_run_before(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

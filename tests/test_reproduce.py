@@ -154,6 +154,7 @@ def test_unknown_variant_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert "icy" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_reproduction_is_deterministic(tmp_path: Path) -> None:
     cfg = rep.ReproduceConfig(sim1_steps=500, variants=("traction",))
     a = rep.reproduce(tmp_path / "a", cfg, progress=lambda _: None)
@@ -340,6 +341,7 @@ def test_die_out_verdict_ignores_peaks_road_1_shows_as_well() -> None:
 FUZZY_ONLY = rep.ReproduceConfig(variants=("paper",), controllers=("fuzzy",))
 
 
+@pytest.mark.slow
 def test_a_rerun_removes_only_files_the_last_run_recorded(tmp_path: Path) -> None:
     quiet = lambda _: None  # noqa: E731
     rep.reproduce(tmp_path, rep.ReproduceConfig(sim1_steps=200, variants=("paper",)), quiet)

@@ -268,6 +268,7 @@ def test_set_syntax() -> None:
 
 
 # --- runs and exact re-runs -------------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(TINY))
 def test_rerunning_the_resolved_file_is_bit_identical(
     name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
@@ -457,6 +458,7 @@ def broken_files(draw: st.DrawFn) -> bytes:
     return dumps_toml(data).encode()
 
 
+@pytest.mark.slow
 @given(broken_files())
 @settings(
     max_examples=60,
