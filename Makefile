@@ -28,8 +28,13 @@ lint: $(VENV)/.dev-installed
 typecheck: $(VENV)/.dev-installed
 	$(BIN)/mypy
 
+# One pytest worker a core (pytest-xdist), each test file on one worker (its module-level
+# fixtures computed once), the files in the order tests/conftest.py gives them (those with a
+# slow test first, so that no long file starts last); the 25 slowest tests listed at the end.
+PYTEST_WORKERS ?= auto
 pytest: $(VENV)/.dev-installed
-	MPLBACKEND=Agg $(BIN)/pytest
+	MPLBACKEND=Agg $(BIN)/pytest -n $(PYTEST_WORKERS) --dist loadfile --no-loadscope-reorder \
+		--durations=25
 
 test: lint typecheck pytest
 
@@ -43,8 +48,9 @@ docs: $(VENV)/.docs-installed
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --site-dir site
 	$(BIN)/python docs/check_site.py site
 
-bench: $(VENV)/.installed
+bench: $(VENV)/.installed $(VENV)/.dev-installed
 	$(BIN)/python bench/bench.py
+	MPLBACKEND=Agg $(BIN)/python bench/first_run.py
 	$(BIN)/python bench/critic_kernels.py
 	$(BIN)/python bench/export_c.py
 	NUMBA_NUM_THREADS=1 $(BIN)/python bench/step_profile.py --doc docs/performance.md
@@ -54,6 +60,7 @@ bench: $(VENV)/.installed
 	$(BIN)/python bench/envs.py
 	NUMBA_NUM_THREADS=1 $(BIN)/python bench/gym_step.py
 	MPLBACKEND=Agg $(BIN)/python bench/dask_sweep.py
+	$(BIN)/python bench/pytest_pace.py  # make test's pytest, timed (informational)
 
 # numba's disk cache does not notice edits to a kernel's callees in other modules: after
 # changing a kernel, drop it.

@@ -16,6 +16,11 @@ loaded from numba's cache) before any timing:
    runner (one thread) and on a 1-worker cluster; (cluster - local) / chunks is what a
    chunk costs on Dask beyond its own runs (submission, scheduling, the rows coming back;
    the chunk file is written on both).
+
+The machine's load says how far the ratio can be trusted: on a machine whose other programs
+keep both cores busy, two workers cannot run twice as fast as one. So the 1-minute load
+average is printed at the start (before any work) and, sampled once a second, while each
+scaling sweep runs (its mean and highest value; this script's own workers add up to 1 or 2).
 """
 
 from __future__ import annotations
@@ -32,6 +37,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 from bench import machine_report  # noqa: E402
+from loadavg import load_during  # noqa: E402
 
 from antislip.app.sweep_command import plan_points  # noqa: E402
 from antislip.experiments.chunks import STORE_NAME  # noqa: E402
@@ -82,18 +88,19 @@ def main(argv: list[str] | None = None) -> int:
         f"\n1. scaling: {args.chunks} chunks x {args.runs_per_chunk} Simulation-1 runs x "
         f"{args.steps} steps = {steps:.3g} steps, one numba thread a worker"
     )
-    local = _timed(plan, LocalRunner(1), args.repeats)
+    with load_during("the local runner"):
+        local = _timed(plan, LocalRunner(1), args.repeats)
     print(f"   local runner, 1 thread: {local:7.2f} s ({steps / local:,.0f} steps/s)")
     walls = {}
     for n in (1, 2):
         runner, started, warmed = _cluster(n)
-        with runner:
+        with runner, load_during(f"local:{n}"):
             walls[n] = _timed(plan, runner, args.repeats)
         print(
             f"   local:{n}: {walls[n]:7.2f} s ({steps / walls[n]:,.0f} steps/s); cluster start "
             f"{started:.1f} s, warm-up {warmed:.1f} s (not counted)"
         )
-    print(f"   ratio 1 worker / 2 workers: {walls[1] / walls[2]:.2f}")
+    print(f"   ratio 1 worker / 2 workers: {walls[1] / walls[2]:.2f} (2.00 at most on 2 cores)")
     tiny = _plan(args.tiny, 1, 10)
     print(f"\n2. per-chunk overhead: {args.tiny} chunks of one 10-step run")
     here = _timed(tiny, LocalRunner(1), args.repeats)

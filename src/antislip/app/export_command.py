@@ -7,6 +7,7 @@ import argparse
 import sys
 from typing import Any
 
+from antislip.app.commands import COMMANDS
 from antislip.app.exits import EXIT_OK
 
 FORMATS = ("c", "onnx")
@@ -14,11 +15,7 @@ FORMATS = ("c", "onnx")
 
 def add_export_parser(sub: Any) -> None:
     """The ``export`` subcommand's flags."""
-    ex = sub.add_parser(
-        "export",
-        help="a learned controller for a robot: C99 (its step, learning on line) or ONNX "
-        "(the frozen action network)",
-    )
+    ex = sub.add_parser("export", help=COMMANDS["export"])
     ex.add_argument(
         "--weights", required=True, metavar="W.npz",
         help="weights file (antislip learn writes one; DHPController.save)",

@@ -14,7 +14,7 @@ import argparse
 from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
-from antislip._version import __version__
+from antislip.app.commands import COMMANDS, top_parser
 from antislip.app.exits import EXIT_DIVERGED, EXIT_USAGE
 from antislip.app.log_command import add_log_parser
 from antislip.app.long_runs import add_long_run_args
@@ -38,23 +38,6 @@ from antislip.model.params import VehicleParams
 
 #: The example scenario ``antislip run --help`` names (a test checks that it exists).
 RUN_EXAMPLE = "examples/sim1_learning.toml"
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse that takes a long option only as written and reports errors in one line with
-    exit code 2.
-
-    ``allow_abbrev=False`` by default (argparse's default takes ``--scenario`` for
-    ``--scenarios``, so a flag added later would change what an old command line means). The
-    subparsers are made with this class (``parser_class``), so every command gets it.
-    """
-
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
-        kwargs.setdefault("allow_abbrev", False)
-        super().__init__(*args, **kwargs)
-
-    def error(self, message: str) -> None:  # type: ignore[override]
-        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
 
 
 def _float_triple(text: str) -> tuple[float, float, float]:
@@ -202,9 +185,7 @@ def _out_help(kind: str) -> str:
 
 
 def _add_simulate(sub: Any) -> None:
-    sim = sub.add_parser(
-        "simulate", help="drive the robot open loop and plot its path over the zone map"
-    )
+    sim = sub.add_parser("simulate", help=COMMANDS["simulate"])
     _add_road_args(sim, "simulate")
     _add_declared(sim, "simulate")
     sim.add_argument("--out", help=_out_help("simulate"))
@@ -212,7 +193,7 @@ def _add_simulate(sub: Any) -> None:
 
 
 def _add_learn(sub: Any) -> None:
-    lrn = sub.add_parser("learn", help="Simulation 1: the adaptive critic learns from scratch")
+    lrn = sub.add_parser("learn", help=COMMANDS["learn"])
     lrn.add_argument(
         "--seed", type=int, help=f"seed of the initial weights ({_default(Scenario, 'seed')})"
     )
@@ -244,9 +225,7 @@ def _controller_help() -> str:
 
 
 def _add_track(sub: Any) -> None:
-    trk = sub.add_parser(
-        "track", help="Simulation 2: track the left-turn path with a velocity controller"
-    )
+    trk = sub.add_parser("track", help=COMMANDS["track"])
     trk.add_argument("--controller", choices=REGISTRY.names(), help=_controller_help())
     trk.add_argument("--weights", metavar="FILE", help="DHP start weights (from 'antislip learn')")
     trk.add_argument("--preset", help=PRESET_HELP)
@@ -269,7 +248,7 @@ def _add_track(sub: Any) -> None:
 
 
 def _add_reproduce(sub: Any) -> None:
-    rep = sub.add_parser("reproduce", help="Simulations 1-3 of the paper, figures and REPORT.md")
+    rep = sub.add_parser("reproduce", help=COMMANDS["reproduce"])
     rep.add_argument("--out", help=_out_help("reproduce"))
     rep.add_argument("--seed", type=int, help=f"Simulation 1 seed ({_default(Scenario, 'seed')})")
     _add_declared(rep, "reproduce")
@@ -280,9 +259,7 @@ def _add_reproduce(sub: Any) -> None:
 
 
 def _add_montecarlo(sub: Any) -> None:
-    mc = sub.add_parser(
-        "montecarlo", help="Simulation 1 over many seeds or Simulation 2 over random roads"
-    )
+    mc = sub.add_parser("montecarlo", help=COMMANDS["montecarlo"])
 
     mc.add_argument(
         "--seed", type=int, help=f"first seed / road seed ({_default(Scenario, 'seed')})"
@@ -298,9 +275,7 @@ def _add_suite(sub: Any) -> None:
     from antislip.app.suite_command import SCENARIO_NAMES
     from antislip.experiments.suite_design import suite_controllers
 
-    st = sub.add_parser(
-        "suite", help="the benchmark suite: scenarios where slip matters x controllers x seeds"
-    )
+    st = sub.add_parser("suite", help=COMMANDS["suite"])
     st.add_argument("--out", help="output folder (suite)")
     st.add_argument(
         "--controllers", help=f"comma-separated, from {','.join(suite_controllers())} (all)"
@@ -347,13 +322,7 @@ def build_parser() -> argparse.ArgumentParser:
     Every scenario flag defaults to ``None`` (not given); its help text shows the default the
     scenario takes from the records.
     """
-    parser = _Parser(
-        prog="antislip",
-        description="adaptive critic (DHP) anti-slip velocity control of a wheeled robot.",
-        allow_abbrev=False,
-    )
-    parser.add_argument("--version", action="version", version=f"antislip {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    parser, sub = top_parser()  # the commands' help lines: antislip.app.commands
     _add_simulate(sub)
     _add_learn(sub)
     _add_track(sub)
@@ -363,7 +332,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_sweep_parser(sub)
     add_robot_parsers(sub)
     add_log_parser(sub)
-    run = sub.add_parser("run", help="run a scenario file (TOML; see README, 'Scenario files')")
+    run = sub.add_parser("run", help=COMMANDS["run"])
     run.add_argument("file", metavar="FILE", help=f"the scenario file, e.g. {RUN_EXAMPLE}")
     run.add_argument(
         "--set", action="append", metavar="KEY.PATH=VALUE",

@@ -11,6 +11,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from antislip.app.commands import COMMANDS
+
 
 def add_bag_args(p: argparse.ArgumentParser) -> None:
     """The flags that map a bag's topics and joints onto a log's columns."""
@@ -32,9 +34,7 @@ def add_bag_args(p: argparse.ArgumentParser) -> None:
 
 def add_log_parser(sub: Any) -> None:
     """The ``log`` command's parser (``log convert``), on the subparsers ``sub``."""
-    log = sub.add_parser(
-        "log", allow_abbrev=False, help="robot logs: convert a ROS bag to a CSV log"
-    )
+    log = sub.add_parser("log", allow_abbrev=False, help=COMMANDS["log"])
     verbs = log.add_subparsers(dest="log_command", metavar="VERB", required=True,
                                parser_class=type(log))  # fmt: skip
     conv = verbs.add_parser("convert", allow_abbrev=False, help="a ROS 1 or ROS 2 bag as a CSV log")

@@ -13,6 +13,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from antislip.app.commands import COMMANDS
 from antislip.app.log_command import add_bag_args
 from antislip.errors import AntislipInputError
 
@@ -33,9 +34,7 @@ def _add_log_args(p: argparse.ArgumentParser) -> None:
 
 def add_robot_parsers(sub: Any) -> None:
     """The ``identify`` and ``replay`` commands' parsers, on the subparsers ``sub``."""
-    ide = sub.add_parser(
-        "identify", help="fit a robot and its surfaces to a log: identified.json, robot.toml"
-    )
+    ide = sub.add_parser("identify", help=COMMANDS["identify"])
     _add_log_args(ide)
     ide.add_argument("--variant", default="tyre", help="plant to fit (only tyre has surfaces)")
     ide.add_argument(
@@ -51,9 +50,7 @@ def add_robot_parsers(sub: Any) -> None:
         "--no-figures", action="store_true", help="identified.json and robot.toml only"
     )
     ide.add_argument("--out", metavar="DIR", help=f"output folder (default {IDENTIFY_OUTPUT})")
-    rep = sub.add_parser(
-        "replay", help="a log's torques through a scenario's plant, and a controller"
-    )
+    rep = sub.add_parser("replay", help=COMMANDS["replay"])
     _add_log_args(rep)
     rep.add_argument("--scenario", metavar="ROBOT.toml", required=True,
                      help="the robot (e.g. identify's robot.toml)")  # fmt: skip
