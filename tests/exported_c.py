@@ -14,8 +14,9 @@ import numpy as np
 import pytest
 
 from antislip.control.dhp_controller import DHPController
-from antislip.control.export_c import C_FLAGS, DEFAULT_NAME, export_c
+from antislip.control.export_c import C_FLAGS, DEFAULT_NAME
 from antislip.control.weights_file import parse_weights, read_bounded
+from antislip.writers.export_files import export_c
 
 #: Warnings are errors in the C the tests compile: the export must compile clean.
 STRICT = ("-Wall", "-Wextra", "-Werror", "-pedantic")

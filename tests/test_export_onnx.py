@@ -12,8 +12,8 @@ import pytest
 
 from antislip.control.dhp_controller import DHPController, DHPSettings
 from antislip.control.dhp_deploy import S_RES
-from antislip.control.export_onnx import export_onnx
 from antislip.control.weights_file import parse_weights, read_bounded
+from antislip.writers.export_files import export_onnx
 
 pytest.importorskip("onnx")
 ort = pytest.importorskip("onnxruntime")

@@ -31,6 +31,7 @@ from antislip.control.dhp_controller import (
     DHPController,
     DHPSettings,
 )
+from antislip.control.dhp_settings import SLIP_FIELDS
 from antislip.errors import AntislipInputError
 from antislip.experiments.batch import BatchRun, run_batch
 from antislip.experiments.learning import run_learning, simulation1, simulation1_commands
@@ -183,11 +184,14 @@ def _settings_of(names: list[str]) -> st.SearchStrategy[dict[str, float]]:
 
 
 # Both presets: the paper's settings, and the deploy kernel's with every numeric switch too.
+# The slip-aware critic's settings need wheels = "slip", the tyre plant and no RLS model: they
+# stay at their defaults here (tests/test_dhp_slip.py drives that kernel).
+_BLIND = [n for n in SETTING_RANGES if n not in SLIP_FIELDS]
 _SETTINGS = st.one_of(
-    _settings_of([n for n in SETTING_RANGES if n not in DEPLOY_FIELDS]).map(
+    _settings_of([n for n in _BLIND if n not in DEPLOY_FIELDS]).map(
         lambda kw: DHPSettings(model="rls", **kw)
     ),
-    _settings_of(list(SETTING_RANGES)).map(
+    _settings_of(_BLIND).map(
         lambda kw: DHPSettings(model="rls", preset="deploy", inputs="error", **kw)
     ),
 )

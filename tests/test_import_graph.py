@@ -187,6 +187,8 @@ WRITERS_BELOW = {
     "antislip.experiments.chunks:ChunkStore._drop": "the chunk store drops another study",
     "antislip.experiments.chunks:ChunkStore.write": "the chunk store keeps a chunk",
     "antislip.experiments.chunks:_savez": "the chunk store's npz writer",
+    "antislip.control.export_c:compiled_sizes": "compiles an export in a temporary folder to "
+    "measure it; no result file",
 }
 
 

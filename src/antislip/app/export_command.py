@@ -40,13 +40,15 @@ def export_command(args: argparse.Namespace) -> int:
     check_exportable(content, args.weights)
     origin = f"from {args.weights}"
     if args.format == "c":
-        from antislip.control.export_c import c_sources, export_c
+        from antislip.control.export_c import c_sources
+        from antislip.writers.export_files import export_c
 
         c_sources(content, args.name, origin)  # every refusal before the folder is made
         check_writable_dir(args.out)
         paths = export_c(content, args.out, args.name, origin)
     else:
-        from antislip.control.export_onnx import action_graph, export_onnx
+        from antislip.control.export_onnx import action_graph
+        from antislip.writers.export_files import export_onnx
 
         action_graph(content, origin)
         check_writable_dir(args.out)

@@ -13,7 +13,6 @@ this exporter does not know, is refused with one line.
 
 from __future__ import annotations
 
-import os
 import shutil
 import struct
 import subprocess
@@ -181,24 +180,6 @@ def elf_section_sizes(data: bytes) -> dict[str, int]:
 
 
 # -- the folder -----------------------------------------------------------------------------
-
-
-def export_c(
-    content: WeightsContent,
-    out_dir: str | os.PathLike[str],
-    name: str = DEFAULT_NAME,
-    origin: str = "",
-) -> list[Path]:
-    """Write ``{name}.h``, ``{name}.c`` and ``README.md`` into ``out_dir`` (each atomically)."""
-    from antislip.control.export_readme import readme_text
-    from antislip.io import write_text
-
-    files = c_sources(content, name, origin)
-    sizes = compiled_sizes(files, name)
-    paths = [write_text(Path(out_dir, fname), text) for fname, text in files.items()]
-    readme = readme_text(content, name, sizes, origin)
-    paths.append(write_text(Path(out_dir, "README.md"), readme))
-    return paths
 
 
 def compiled_sizes(files: dict[str, str], name: str = DEFAULT_NAME) -> dict[str, int] | None:

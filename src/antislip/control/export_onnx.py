@@ -16,8 +16,6 @@ hidden layer, eq. 26), ``Gemm`` + ``Tanh`` + ``Mul`` by the output gain (eq. 27)
 from __future__ import annotations
 
 import importlib
-import os
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -115,13 +113,3 @@ def action_graph(content: WeightsContent, origin: str = "") -> Any:
     model.ir_version = 8  # readable by onnxruntime releases from 1.10 on
     onnx.checker.check_model(model)
     return model
-
-
-def export_onnx(
-    content: WeightsContent, out_dir: str | os.PathLike[str], origin: str = ""
-) -> list[Path]:
-    """Write ``action_network.onnx`` into ``out_dir`` (atomically)."""
-    from antislip.io import write_bytes
-
-    model = action_graph(content, origin)
-    return [write_bytes(Path(out_dir, "action_network.onnx"), model.SerializeToString())]

@@ -15,7 +15,9 @@ the reproduction):
 * [`antislip.writers.run_folder`][]: what a long run keeps beside its result folder while
   it runs (checkpoints, the streamed full log), as observers of the chunk driver;
 * [`antislip.writers.reproduction`][]: the reproduction's folder (figures, metrics.json,
-  REPORT.md, its manifest).
+  REPORT.md, its manifest);
+* [`antislip.writers.export_files`][]: ``antislip export``'s folder (the controller as C99
+  or ONNX).
 
 Three records a user holds keep their own ``save(path)``, a thin call into the atomic
 writers of [`antislip.io`][]: [`RunResult.save`][antislip.result.RunResult.save],
