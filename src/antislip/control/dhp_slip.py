@@ -102,9 +102,9 @@ from antislip.control.networks import (
     N_IN,
     N_WEIGHTS,
     OFF_B1,
-    OFF_B2,
     OFF_W1,
     OFF_W2,
+    output_layer,
     weight_gradient,
 )
 from antislip.control.slip_regulator import SR_REF0, interpolated_optimal_slip
@@ -202,15 +202,7 @@ def forward6(
         net = w[o] * r[0] + w[o + 1] * r[1] + w[o + 2] * r[2] + w[o + 3] * r[3] + w[OFF_B1 + j]
         net += x[2 * j] * r[4] + x[2 * j + 1] * r[5]
         hidden[j] = np.tanh(net)
-    net1 = w[OFF_W2] * hidden[0] + w[OFF_W2 + 1] * hidden[1] + w[OFF_W2 + 2] * hidden[2]
-    net1 += w[OFF_B2]
-    net2 = w[OFF_W2 + 3] * hidden[0] + w[OFF_W2 + 4] * hidden[1] + w[OFF_W2 + 5] * hidden[2]
-    net2 += w[OFF_B2 + 1]
-    if gain == 0.0:
-        return net1, net2, 1.0, 1.0
-    t1 = np.tanh(net1)
-    t2 = np.tanh(net2)
-    return gain * t1, gain * t2, gain * (1.0 - t1 * t1), gain * (1.0 - t2 * t2)
+    return output_layer(w, gain, hidden)
 
 
 @njit(cache=True)

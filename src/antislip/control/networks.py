@@ -45,6 +45,15 @@ def forward(
         o = OFF_W1 + j * N_IN
         net = w[o] * r0 + w[o + 1] * r1 + w[o + 2] * r2 + w[o + 3] * r3 + w[OFF_B1 + j]
         hidden[j] = np.tanh(net)
+    return output_layer(w, gain, hidden)
+
+
+@njit(cache=True)
+def output_layer(
+    w: np.ndarray, gain: float, hidden: np.ndarray
+) -> tuple[float, float, float, float]:
+    """The output layer at the hidden activations ``hidden`` (3), eq. (27) or (32): (y1, y2,
+    g1, g2) as [`forward`][] returns them (every network with this weight layout shares it)."""
     net1 = w[OFF_W2] * hidden[0] + w[OFF_W2 + 1] * hidden[1] + w[OFF_W2 + 2] * hidden[2]
     net1 += w[OFF_B2]
     net2 = w[OFF_W2 + 3] * hidden[0] + w[OFF_W2 + 4] * hidden[1] + w[OFF_W2 + 5] * hidden[2]
