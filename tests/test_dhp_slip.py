@@ -195,3 +195,26 @@ def test_a_slip_aware_weights_file_round_trips(tmp_path) -> None:  # type: ignor
     back = DHPController.load(ctrl.save(tmp_path / "slip.npz"))
     assert back.settings == ctrl.settings and np.array_equal(back.state, ctrl.state)
     assert back.state.shape == (N_SLIP_STATE,)
+
+
+def test_a_scenario_table_picks_the_slip_aware_critic_with_wheels_slip() -> None:
+    from antislip.config.checks import Table
+    from antislip.config.dhp_keys import DHP_CONVS, dhp_settings
+
+    def read(data: dict[str, object], variant: str = "tyre") -> DHPSettings:
+        return dhp_settings(Table(data, "controller.dhp", DHP_CONVS), variant)
+
+    assert read({"preset": "deploy", "wheels": "slip"}) == DHPSettings.from_preset(
+        "deploy-slip", "tyre"
+    )
+    assert read({"preset": "deploy", "wheels": "slip", "slip_weight": 25.0}) == (
+        DHPSettings.from_preset("deploy-slip", "tyre", slip_weight=25.0)
+    )
+    assert read({"preset": "deploy"}) == DHPSettings.from_preset("deploy", "tyre")
+    assert read({"preset": "deploy", "base": "pi"}) == DHPSettings.from_preset(
+        "deploy", "tyre", base="pi"
+    )
+    with pytest.raises(AntislipInputError, match="needs plant.variant = 'tyre'"):
+        read({"preset": "deploy", "wheels": "slip"}, "paper")
+    with pytest.raises(AntislipInputError, match="takes no baseline"):
+        read({"preset": "deploy", "wheels": "slip", "base": "traction"})

@@ -50,12 +50,11 @@ DHP_CONVS: dict[str, Callable[[str, Any], Any]] = {
 def dhp_settings(table: Table, variant: str) -> DHPSettings:
     """The settings a ``[controller.dhp]`` table describes for a plant of ``variant``."""
     preset = table.get("preset", DHP_CONVS["preset"], "paper")
-    if preset == "deploy" and table.get("wheels", DHP_CONVS["wheels"], "blind") == "slip":
-        # the slip-aware critic: its designed settings are the defaults of the other keys
-        changes = {k: table.get(k, DHP_CONVS[k], None) for k in ("base", "model") if table.has(k)}
-        default = DHPSettings.from_preset("deploy-slip", variant, **changes)
-    else:
-        default = DHPSettings.from_preset(preset, variant)
+    # The keys that pick a deploy configuration (wheels = "slip": the slip-aware critic, whose
+    # designed settings are then the other keys' defaults) go to the preset's own rules.
+    picks = ("wheels", "base", "model") if preset == "deploy" else ()
+    changes = {k: table.get(k, DHP_CONVS[k], None) for k in picks if table.has(k)}
+    default = DHPSettings.from_preset(preset, variant, **changes)
     return record(table, DHPSettings, default, DHP_CONVS)
 
 
