@@ -89,3 +89,23 @@ def test_make_vec_and_seeds() -> None:
         u.step(np.zeros((3, 2)))
     with pytest.raises(AntislipInputError):
         VelocityVectorEnv(2, render_mode="rgb_array")
+
+
+@pytest.mark.parametrize("shape", [(4,), (6,), (7, 4), (1024, 6)])
+def test_the_compiled_observation_clip_is_numpy_s(shape: tuple[int, ...]) -> None:
+    """One robot's observation and the vector env's rows: the bits of nan_to_num then clip."""
+    from antislip.envs.env_steps import clipped_observation
+
+    rng = np.random.default_rng(len(shape) * 100 + shape[-1])
+    obs = rng.normal(0.0, 30.0, size=shape)
+    special = rng.random(shape)
+    obs[special < 0.05] = np.nan
+    obs[(special >= 0.05) & (special < 0.1)] = np.inf
+    obs[(special >= 0.1) & (special < 0.15)] = -np.inf
+    obs[(special >= 0.15) & (special < 0.2)] = -0.0
+    hi = rng.uniform(0.5, 20.0, size=shape[-1])
+    got = clipped_observation(obs, hi)
+    want = np.clip(np.nan_to_num(obs, nan=0.0), -hi, hi)
+    assert got.shape == obs.shape
+    assert got.tobytes() == want.tobytes()
+    assert not np.shares_memory(got, obs)

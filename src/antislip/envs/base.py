@@ -61,11 +61,9 @@ def space_dtype(dtype: Any) -> type[np.floating[Any]]:
 
 def observation_array(obs: np.ndarray, bound: np.ndarray, dtype: type) -> np.ndarray:
     """The float64 observation ``obs`` as the space holds it: nan as 0, clipped into
-    [-bound, bound] in float64, then rounded to ``dtype`` (the bounds are exact in float32).
-    One robot's observation takes one compiled call (the same bits as numpy's clip)."""
-    if obs.ndim == 1:
-        return clipped_observation(obs, bound).astype(dtype, copy=False)
-    return np.clip(np.nan_to_num(obs, nan=0.0), -bound, bound).astype(dtype)
+    [-bound, bound] in float64 (one compiled call, the same bits as numpy's clip), then rounded
+    to ``dtype`` (the bounds are exact in float32). ``obs`` is one robot's or one row per robot."""
+    return clipped_observation(obs, bound).astype(dtype, copy=False)
 
 
 class PlantEnv(gym.Env[np.ndarray, np.ndarray]):

@@ -84,18 +84,22 @@ def observe(s: np.ndarray, vd: float, wd: float, variant: int, obs: np.ndarray) 
 
 @njit(cache=True)
 def clipped_observation(obs: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """A copy of ``obs`` with NaN as 0 and every entry clipped into ``[-hi, hi]`` (infinities
-    to the bounds): ``np.clip(np.nan_to_num(obs, nan=0.0), -hi, hi)`` in one compiled call."""
+    """A copy of ``obs`` (one robot's, or one row per robot) with NaN as 0 and every entry
+    clipped into ``[-hi, hi]`` along its last axis (infinities to the bounds):
+    ``np.clip(np.nan_to_num(obs, nan=0.0), -hi, hi)`` in one compiled call."""
     big = np.finfo(np.float64).max  # where nan_to_num puts an infinity
-    out = np.empty_like(obs)
-    for i in range(obs.shape[0]):
-        x = obs[i]
+    flat = np.ascontiguousarray(obs).reshape(-1)
+    out = np.empty_like(flat)
+    n = hi.shape[0]
+    for i in range(flat.shape[0]):
+        x = flat[i]
         if np.isnan(x):
             x = 0.0
         elif np.isinf(x):
             x = big if x > 0.0 else -big
-        out[i] = min(max(x, -hi[i]), hi[i])
-    return out
+        h = hi[i % n]
+        out[i] = min(max(x, -h), h)
+    return out.reshape(obs.shape)
 
 
 @njit(cache=True)
